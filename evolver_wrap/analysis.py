@@ -1,0 +1,81 @@
+"""Analysis of a run's time series: summary values, conservation, steady state.
+
+Conventions: ``height`` is the y of the triple junction (dry); ``phi`` the turning angle of
+the spanning film in radians, positive when the junction lags behind the film's top;
+``drive_pressure`` the driving bubble's pressure with the downstream gas at 0.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from .scene import Scene
+
+#: Values the Evolver script reports (columns of timeseries.csv, in order).
+STATUSES = ("static", "steady", "detached", "t_max", "failed", "interrupted", "running")
+
+
+def relative_drift(t: np.ndarray, a: np.ndarray) -> float:
+    """Relative change per unit time of ``a``: least-squares slope over t, divided by a[0]."""
+    if len(t) < 2 or t[-1] <= t[0]:
+        return 0.0
+    slope = np.polyfit(t - t[0], a, 1)[0]
+    return float(slope / a[0])
+
+
+def rate(t: np.ndarray, a: np.ndarray) -> float:
+    """Least-squares dA/dt."""
+    if len(t) < 2 or t[-1] <= t[0]:
+        return float("nan")
+    return float(np.polyfit(t - t[0], a, 1)[0])
+
+
+def summarise(ts: pd.DataFrame, scene: Scene, status: str, reason: str, *, steps: int,
+              wall_s: float, cpu_s: float) -> dict[str, Any]:
+    """The run's summary.json fields from its time series."""
+    out: dict[str, Any] = {"status": status, "reason": reason, "scene_hash": scene.hash(),
+                           "area": scene.lens.area,
+                           "velocity": scene.drive.velocity if scene.drive else 0.0}
+    if ts.empty:
+        out.update({"steps": steps, "wall_s": wall_s, "cpu_s": cpu_s, "t_end": 0.0})
+        return out
+    last = ts.iloc[-1]
+    for key in ("height", "phi", "drive_pressure", "lens_pressure", "lens_area"):
+        out[key] = float(last[key])
+    t = ts["t"].to_numpy()
+    out["t_end"] = float(last["t"])
+    out["n_vertices"] = int(last["n_vertices"])
+    out["lens_area_drift"] = relative_drift(t, ts["lens_area"].to_numpy())
+    if scene.drive is not None and len(ts) > 1:
+        target = scene.drive.velocity * scene.channel.width
+        measured = rate(t, ts["drive_area"].to_numpy())
+        out["drive_area_rate"] = measured
+        out["drive_rate_error"] = (measured - target) / target if target else measured
+    out["steps"] = steps
+    out["wall_s"] = wall_s
+    out["cpu_s"] = cpu_s
+    return {k: _plain(v) for k, v in out.items()}
+
+
+def _plain(v: Any) -> Any:
+    if isinstance(v, float) and not math.isfinite(v):
+        return None
+    if isinstance(v, np.generic):
+        return v.item()
+    return v
+
+
+def windowed_change(ts: pd.DataFrame, column: str, window: float) -> pd.Series:
+    """Relative change of ``column`` over the preceding ``window`` of time, at every row."""
+    t = ts["t"].to_numpy()
+    y = ts[column].to_numpy()
+    idx = np.searchsorted(t, t - window + 1e-12)
+    prev = y[idx]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        rel = np.abs(y - prev) / np.abs(y)
+    rel[t - t[0] < window - 1e-12] = np.nan
+    return pd.Series(rel, index=ts.index, name=f"{column}_change")

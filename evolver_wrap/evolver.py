@@ -1,0 +1,192 @@
+"""The one edge to the outside world: find the Evolver binary, launch it, classify failures.
+
+Everything else in the package talks to Evolver only through :func:`launch`.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import signal
+import subprocess
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+INSTALL_HINT = (
+    "install Surface Evolver with `sudo apt-get install evolver-nox` (Debian/Ubuntu: gives "
+    "evolver-nox-d, -ld and -q), or point the EVOLVER environment variable at a binary"
+)
+
+
+class EvolverError(RuntimeError):
+    """Evolver could not be run, or its run failed. ``log`` points at the full output."""
+
+    def __init__(self, message: str, log: Path | None = None):
+        self.log = log
+        super().__init__(message + (f" (log: {log})" if log else ""))
+
+
+class EvolverNotFound(EvolverError):
+    """No Evolver binary for the requested precision."""
+
+
+class EvolverScriptError(EvolverError):
+    """A rendered script or datafile has a syntax error (a bug in the templates)."""
+
+
+class EvolverRuntimeError(EvolverError):
+    """Evolver stopped with a runtime error, or died from a signal."""
+
+
+class EvolverTimeout(EvolverError):
+    """The run exceeded its wall-clock limit and was killed."""
+
+
+def find_binary(precision: str = "d") -> Path:
+    """The Evolver binary: $EVOLVER if set, else ``evolver-nox-<precision>`` on PATH."""
+    env = os.environ.get("EVOLVER")
+    if env:
+        path = Path(env)
+        if not (path.is_file() and os.access(path, os.X_OK)):
+            found = shutil.which(env)
+            if not found:
+                raise EvolverNotFound(f"EVOLVER={env!r} is not an executable file; {INSTALL_HINT}")
+            path = Path(found)
+        return path
+    name = f"evolver-nox-{precision}"
+    found = shutil.which(name)
+    if not found:
+        raise EvolverNotFound(f"no `{name}` on PATH; {INSTALL_HINT}")
+    return Path(found)
+
+
+def version_banner(binary: Path) -> str:
+    """First line of ``binary -V`` (e.g. 'Surface Evolver 2.70a ...')."""
+    try:
+        out = subprocess.run([str(binary), "-V"], stdin=subprocess.DEVNULL, capture_output=True,
+                             text=True, timeout=30)
+    except (OSError, subprocess.TimeoutExpired) as exc:
+        raise EvolverNotFound(f"{binary} does not run ({exc}); {INSTALL_HINT}") from exc
+    text = (out.stdout or out.stderr).strip()
+    if not text:
+        raise EvolverNotFound(f"{binary} -V printed nothing; is it Surface Evolver? {INSTALL_HINT}")
+    return text.splitlines()[0]
+
+
+@dataclass(frozen=True)
+class LaunchResult:
+    returncode: int
+    wall_s: float
+    cpu_s: float
+    command: list[str]
+
+
+def command_line(binary: Path, script: str, datafile: str) -> list[str]:
+    """Batch mode: -x makes errors exit non-zero instead of reading stdin."""
+    return [str(binary), "-x", "-f", script, datafile]
+
+
+def launch(binary: Path, datafile: str, script: str, cwd: Path, log_path: Path,
+           timeout_s: float, on_line: Callable[[str], None] | None = None,
+           on_start: Callable[[int], None] | None = None) -> LaunchResult:
+    """Run Evolver in ``cwd`` with stdin closed, streaming every output line to ``log_path``
+    and ``on_line``. Raises an :class:`EvolverError` subclass on any failure."""
+    cmd = command_line(binary, script, datafile)
+    # line-buffer Evolver's stdout so progress streams (stdbuf is in coreutils)
+    stdbuf = shutil.which("stdbuf")
+    argv = [stdbuf, "-oL", *cmd] if stdbuf else cmd
+    start = time.monotonic()
+    try:
+        proc = subprocess.Popen(argv, cwd=cwd, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
+                                stderr=subprocess.STDOUT, text=True, bufsize=1,
+                                start_new_session=True)
+    except OSError as exc:
+        raise EvolverNotFound(f"cannot start {binary}: {exc}; {INSTALL_HINT}") from exc
+    if on_start:
+        on_start(proc.pid)
+    tail: list[str] = []
+    callback_error: list[BaseException] = []
+
+    def pump() -> None:
+        assert proc.stdout is not None
+        with open(log_path, "w") as log:
+            for line in proc.stdout:
+                log.write(line)
+                log.flush()
+                tail.append(line)
+                del tail[:-200]
+                if on_line and not callback_error:
+                    try:
+                        on_line(line.rstrip("\n"))
+                    except BaseException as exc:  # noqa: BLE001 - re-raised below
+                        callback_error.append(exc)
+
+    reader = threading.Thread(target=pump, daemon=True)
+    reader.start()
+    rusage = None
+    status = 0
+    try:
+        while True:
+            pid, status, rusage = os.wait4(proc.pid, os.WNOHANG)
+            if pid:
+                break
+            if time.monotonic() - start > timeout_s:
+                _kill(proc)
+                _, status, rusage = os.wait4(proc.pid, 0)
+                reader.join(5)
+                raise EvolverTimeout(
+                    f"Evolver exceeded its wall-clock limit of {timeout_s:g} s and was killed "
+                    "(raise numerics.timeout_s, or coarsen the scene)", log_path)
+            time.sleep(0.02)
+    except BaseException:
+        if proc.poll() is None:
+            _kill(proc)
+        raise
+    reader.join(10)
+    proc.returncode = os.waitstatus_to_exitcode(status)
+    wall = time.monotonic() - start
+    cpu = (rusage.ru_utime + rusage.ru_stime) if rusage else float("nan")
+    if callback_error:
+        raise callback_error[0]
+    if proc.returncode != 0:
+        raise classify_failure(proc.returncode, "".join(tail), log_path)
+    return LaunchResult(proc.returncode, wall, cpu, cmd)
+
+
+def _kill(proc: subprocess.Popen) -> None:
+    try:
+        os.killpg(proc.pid, signal.SIGKILL)
+    except ProcessLookupError:
+        pass
+
+
+_SCRIPT_LINE = re.compile(r"(\S+\.(?:cmd|fe)) Line (\d+)")
+
+
+def classify_failure(returncode: int, output: str, log_path: Path) -> EvolverError:
+    """Turn a non-zero exit into the most specific exception, quoting Evolver's message."""
+    if returncode < 0:
+        return EvolverRuntimeError(
+            f"Evolver was killed by signal {-returncode} ({signal.Signals(-returncode).name})",
+            log_path)
+    where = _SCRIPT_LINE.findall(output)
+    loc = f" at {where[-1][0]} line {where[-1][1]}" if where else ""
+    if "syntax error" in output.lower() or "DATAFILE ERROR" in output:
+        msg = _first_error_line(output) or "syntax error"
+        return EvolverScriptError(
+            f"Evolver rejected a rendered file{loc}: {msg} (exit {returncode}); this is a bug "
+            "in the templates", log_path)
+    msg = _first_error_line(output) or "no message"
+    return EvolverRuntimeError(f"Evolver stopped with exit code {returncode}{loc}: {msg}",
+                               log_path)
+
+
+def _first_error_line(output: str) -> str:
+    for line in output.splitlines():
+        if "ERROR" in line or "error" in line:
+            return line.strip()
+    return ""

@@ -1,0 +1,266 @@
+"""Scene: what to simulate, as plain typed data (knows nothing of Evolver).
+
+A scene is read from TOML (or built in Python), validated before anything runs, and hashed
+so that identical scenes are recognised. All quantities are dimensionless as in the paper:
+lengths in units of the channel width H, film tension 1, drag coefficient 1.
+
+TOML sections and keys::
+
+    [channel]   width          H (default 1)
+    [lens]      area           A_b, lens area
+    [drive]     velocity       V_d = (1/H) dA/dt of the driving bubble; omit the section
+                               for a static scene (equilibrium only)
+    [numerics]  dt, segment_min, segment_max, precision ("d"|"ld"|"q"), t_max,
+                steady_tol, steady_window, report_interval, dump_interval,
+                area_feedback, detach_length, minimise_steps, junction_iterations,
+                timeout_s
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from .geometry import LENS_AREA_COEFF
+
+
+class SceneError(ValueError):
+    """A scene value is missing, unknown or outside its allowed range."""
+
+
+PRECISIONS = ("d", "ld", "q")
+
+
+@dataclass(frozen=True)
+class Channel:
+    width: float = 1.0  #: H, channel width
+
+
+@dataclass(frozen=True)
+class Lens:
+    area: float = 0.205  #: A_b, lens bubble area
+
+
+@dataclass(frozen=True)
+class Drive:
+    velocity: float = 2.0  #: V_d = (1/H) dA/dt of the driving bubble
+
+
+@dataclass(frozen=True)
+class Numerics:
+    """Numerical protocol. Defaults are the paper's (dt 1e-5, segments 0.005-0.015)."""
+
+    dt: float = 1e-5  #: time step
+    segment_min: float = 0.005  #: shortest allowed film segment
+    segment_max: float = 0.015  #: longest allowed film segment
+    precision: str = "d"  #: Evolver build: d (double), ld (long double), q (quad)
+    t_max: float = 5.0  #: the run stops with status t_max at this time
+    steady_tol: float = 2e-3  #: relative change of height and P_d over a window
+    steady_window: float = 0.2  #: time window of the steady-state test
+    report_interval: float = 1e-3  #: time between time-series rows
+    dump_interval: float = 0.1  #: time between periodic dumps
+    area_feedback: float = 0.0  #: k in dA/dt += k (A_target - A); 0 = off
+    detach_length: float = 0.0  #: leading-film length that means detached; 0 = 3*segment_min
+    minimise_steps: int = 200  #: Evolver 'g' iterations per minimisation stage
+    junction_iterations: int = 6  #: Newton iterations for the Fermat point per step
+    timeout_s: float = 3600.0  #: wall-clock limit of the Evolver process
+
+    @property
+    def report_every(self) -> int:
+        return max(1, round(self.report_interval / self.dt))
+
+    @property
+    def dump_every(self) -> int:
+        return max(1, round(self.dump_interval / self.dt))
+
+    @property
+    def detach_threshold(self) -> float:
+        return self.detach_length if self.detach_length > 0 else 3.0 * self.segment_min
+
+
+@dataclass(frozen=True)
+class Scene:
+    """A bubble lens in a channel, optionally driven. ``drive=None`` is a static scene."""
+
+    channel: Channel = field(default_factory=Channel)
+    lens: Lens = field(default_factory=Lens)
+    drive: Drive | None = field(default_factory=Drive)
+    numerics: Numerics = field(default_factory=Numerics)
+
+    # ------------------------------------------------------------------ properties
+    @property
+    def dynamic(self) -> bool:
+        """True when the scene calls for viscous time stepping."""
+        return self.drive is not None
+
+    # ------------------------------------------------------------------ conversion
+    def to_dict(self) -> dict[str, Any]:
+        d: dict[str, Any] = {
+            "channel": dataclasses.asdict(self.channel),
+            "lens": dataclasses.asdict(self.lens),
+        }
+        if self.drive is not None:
+            d["drive"] = dataclasses.asdict(self.drive)
+        d["numerics"] = dataclasses.asdict(self.numerics)
+        return d
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any], source: str = "scene") -> Scene:
+        """Build and validate a scene; unknown sections or keys are errors."""
+        sections = {"channel": Channel, "lens": Lens, "drive": Drive, "numerics": Numerics}
+        unknown = set(data) - set(sections)
+        if unknown:
+            raise SceneError(
+                f"{source}: unknown section(s) {sorted(unknown)}; allowed: {sorted(sections)}"
+            )
+        parts: dict[str, Any] = {}
+        for name, kind in sections.items():
+            if name not in data:
+                continue
+            values = data[name]
+            if not isinstance(values, dict):
+                raise SceneError(f"{source}: [{name}] must be a table of keys")
+            allowed = {f.name: f for f in dataclasses.fields(kind)}
+            bad = set(values) - set(allowed)
+            if bad:
+                raise SceneError(
+                    f"{source}: unknown key(s) {sorted(f'{name}.{b}' for b in bad)}; "
+                    f"allowed in [{name}]: {sorted(allowed)}"
+                )
+            kwargs = {k: _coerce(f"{name}.{k}", v, allowed[k].type) for k, v in values.items()}
+            parts[name] = kind(**kwargs)
+        if "drive" not in parts:
+            parts["drive"] = None
+        scene = cls(**parts)
+        scene.validate()
+        return scene
+
+    @classmethod
+    def from_toml(cls, path: str | Path) -> Scene:
+        path = Path(path)
+        try:
+            data = tomllib.loads(path.read_text())
+        except tomllib.TOMLDecodeError as exc:
+            raise SceneError(f"{path}: not valid TOML: {exc}") from exc
+        return cls.from_dict(data, source=str(path))
+
+    def to_toml(self) -> str:
+        lines: list[str] = []
+        for section, values in self.to_dict().items():
+            lines.append(f"[{section}]")
+            for key, value in values.items():
+                lines.append(f"{key} = {_toml_value(value)}")
+            lines.append("")
+        return "\n".join(lines)
+
+    def with_overrides(self, overrides: dict[str, Any]) -> Scene:
+        """A new scene with dotted keys replaced, e.g. ``{"drive.velocity": 2.5}``."""
+        data = self.to_dict()
+        for dotted, value in overrides.items():
+            if dotted.count(".") != 1:
+                raise SceneError(f"override {dotted!r}: expected SECTION.KEY=VALUE")
+            section, key = dotted.split(".")
+            if section == "drive" and "drive" not in data:
+                data["drive"] = dataclasses.asdict(Drive())
+            data.setdefault(section, {})[key] = value
+        return Scene.from_dict(data, source="overrides")
+
+    def hash(self) -> str:
+        """Content hash of the scene (sha256 of its canonical JSON), 16 hex digits."""
+        blob = json.dumps(self.to_dict(), sort_keys=True, separators=(",", ":"))
+        return hashlib.sha256(blob.encode()).hexdigest()[:16]
+
+    # ------------------------------------------------------------------ validation
+    def validate(self) -> None:
+        """Refuse values outside their allowed range, naming the key and the range."""
+        h = self.channel.width
+        _check("channel.width", h, h > 0 and math.isfinite(h), "> 0")
+        a = self.lens.area
+        a_max = LENS_AREA_COEFF * h * h
+        _check("lens.area", a, 0 < a < 0.95 * a_max,
+               f"in (0, {0.95 * a_max:.4g}) so that the lens fits the channel "
+               f"(static height below 0.975 H)")
+        if self.drive is not None:
+            v = self.drive.velocity
+            _check("drive.velocity", v, 0 <= v <= 100 and math.isfinite(v), "in [0, 100]")
+        n = self.numerics
+        _check("numerics.dt", n.dt, 0 < n.dt <= 1e-2, "in (0, 0.01]")
+        _check("numerics.segment_min", n.segment_min, 0 < n.segment_min < 0.2 * h,
+               f"in (0, {0.2 * h:g})")
+        _check("numerics.segment_max", n.segment_max,
+               n.segment_min * 2 <= n.segment_max <= 0.2 * h,
+               f"in [2*segment_min = {2 * n.segment_min:g}, {0.2 * h:g}]")
+        if n.precision not in PRECISIONS:
+            raise SceneError(
+                f"numerics.precision = {n.precision!r}: allowed values are {list(PRECISIONS)}"
+            )
+        _check("numerics.t_max", n.t_max, n.t_max > 0, "> 0")
+        _check("numerics.steady_tol", n.steady_tol, 0 < n.steady_tol < 1, "in (0, 1)")
+        _check("numerics.steady_window", n.steady_window, n.steady_window >= n.dt,
+               f">= dt = {n.dt:g}")
+        _check("numerics.report_interval", n.report_interval,
+               n.dt <= n.report_interval <= n.steady_window,
+               f"in [dt, steady_window] = [{n.dt:g}, {n.steady_window:g}]")
+        _check("numerics.dump_interval", n.dump_interval, n.dump_interval >= n.dt,
+               f">= dt = {n.dt:g}")
+        _check("numerics.area_feedback", n.area_feedback, 0 <= n.area_feedback <= 1e4,
+               "in [0, 1e4]")
+        _check("numerics.detach_length", n.detach_length, 0 <= n.detach_length < 0.5 * h,
+               f"in [0, {0.5 * h:g})")
+        _check("numerics.minimise_steps", n.minimise_steps, 1 <= n.minimise_steps <= 100000,
+               "in [1, 100000]")
+        _check("numerics.junction_iterations", n.junction_iterations,
+               1 <= n.junction_iterations <= 100, "in [1, 100]")
+        _check("numerics.timeout_s", n.timeout_s, n.timeout_s > 0, "> 0")
+
+
+def _check(key: str, value: Any, ok: bool, allowed: str) -> None:
+    if not ok:
+        raise SceneError(f"{key} = {value!r} is out of range: allowed {allowed}")
+
+
+def _coerce(key: str, value: Any, type_name: Any) -> Any:
+    kind = str(type_name)
+    if kind == "str":
+        if not isinstance(value, str):
+            raise SceneError(f"{key} = {value!r}: expected a string")
+        return value
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise SceneError(f"{key} = {value!r}: expected a number")
+    if kind == "int":
+        if float(value) != int(value):
+            raise SceneError(f"{key} = {value!r}: expected a whole number")
+        return int(value)
+    value = float(value)
+    if not math.isfinite(value):
+        raise SceneError(f"{key} = {value!r}: expected a finite number")
+    return value
+
+
+def _toml_value(value: Any) -> str:
+    if isinstance(value, str):
+        return json.dumps(value)
+    if isinstance(value, float):
+        return repr(value)
+    return str(value)
+
+
+def parse_override(text: str) -> tuple[str, Any]:
+    """Parse ``SECTION.KEY=VALUE`` (VALUE as a TOML value, else a bare string)."""
+    if "=" not in text:
+        raise SceneError(f"--set {text!r}: expected SECTION.KEY=VALUE")
+    key, raw = (s.strip() for s in text.split("=", 1))
+    try:
+        value = tomllib.loads(f"v = {raw}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = raw
+    return key, value
+
+
+DEFAULT_SCENE = Scene()
