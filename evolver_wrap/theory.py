@@ -75,6 +75,7 @@ from __future__ import annotations
 
 import cmath
 import math
+import numbers
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import lru_cache
@@ -453,32 +454,46 @@ def _newton(
 # ---------------------------------------------------------------------------------------
 
 
+def _real(name: str, value: object) -> float:
+    """``float(value)`` for real numbers (incl. numpy scalars), else a ValueError naming it."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise ValueError(f"{name} must be a real number, got {value!r}")
+    out = float(value)
+    if not math.isfinite(out):
+        raise ValueError(f"{name} must be finite, got {value!r}")
+    return out
+
+
 def _check_width(width: float) -> float:
-    if not (isinstance(width, int | float) and math.isfinite(width) and width > 0.0):
-        raise ValueError(f"width must be a finite number > 0, got {width!r}")
-    return float(width)
+    width = _real("width", width)
+    if width <= 0.0:
+        raise ValueError(f"width must be > 0, got {width!r}")
+    return width
 
 
 def _check_area(area: float, width: float) -> float:
+    area = _real("area", area)
     amax = LENS_AREA_COEFF * width**2
-    if not (isinstance(area, int | float) and math.isfinite(area) and 0.0 < area < amax):
+    if not 0.0 < area < amax:
         raise ValueError(
             f"area must satisfy 0 < area < {amax:.6g} (= LENS_AREA_COEFF*width**2, the "
             f"largest static lens that fits the channel), got {area!r}"
         )
-    return float(area)
+    return area
 
 
 def _check_velocity(velocity: float) -> float:
-    if not (isinstance(velocity, int | float) and math.isfinite(velocity) and velocity >= 0.0):
-        raise ValueError(f"velocity must be a finite number >= 0, got {velocity!r}")
-    return float(velocity)
+    velocity = _real("velocity", velocity)
+    if velocity < 0.0:
+        raise ValueError(f"velocity must be >= 0 (flow in +x), got {velocity!r}")
+    return velocity
 
 
 def _check_rtol(rtol: float) -> float:
-    if not (isinstance(rtol, int | float) and 1e-14 <= rtol <= 1e-3):
+    rtol = _real("rtol", rtol)
+    if not 1e-14 <= rtol <= 1e-3:
         raise ValueError(f"rtol must be in [1e-14, 1e-3], got {rtol!r}")
-    return float(rtol)
+    return rtol
 
 
 def static_lens(area: float, *, width: float = 1.0) -> tuple[float, float]:
@@ -560,8 +575,10 @@ def _branch(area: float, width: float) -> _Branch:
     for _ in range(2000):
         zp = z + ds * t
 
-        def aug(y: np.ndarray, z0: np.ndarray = z, t0: np.ndarray = t) -> np.ndarray:
-            return np.r_[fz(y), t0 @ (y - z0) - ds]
+        def aug(
+            y: np.ndarray, z0: np.ndarray = z, t0: np.ndarray = t, ds0: float = ds
+        ) -> np.ndarray:
+            return np.r_[fz(y), t0 @ (y - z0) - ds0]
 
         try:
             zn = _newton(aug, zp, tol=_BRANCH_TOL)
@@ -603,9 +620,7 @@ def _branch(area: float, width: float) -> _Branch:
             # The lens films become nearly straight near J close to the fold (a pole of
             # ds/dpsi just outside the angle interval), so refine the quadrature until V_c
             # is stable.
-            res = minimize_scalar(
-                neg_v, bounds=(lo, hi), method="bounded", options={"xatol": 1e-8}
-            )
+            res = minimize_scalar(neg_v, bounds=(lo, hi), method="bounded", options={"xatol": 1e-8})
             zn = _solve_at_height(float(res.x), warm[-1], area, width, cheb, _BRANCH_TOL)
             done = zc is not None and abs(zn[4] - zc[4]) <= 1e-11 * max(1.0, zn[4])
             zc = zn
@@ -655,7 +670,7 @@ def _solve_quadrature(
         x: np.ndarray | None
         try:
             x = _newton(fun, guess, tol=rtol)
-            ok = _quad_inadmissible(x, v, width, cheb) is None and x[2] >= br.xc[2] - 1e-9
+            ok = _quad_inadmissible(x, v, width, cheb) is None and x[2] >= br.xc[2] - 1e-6
         except _SolveError:
             x, ok = None, False
         if not ok:
@@ -670,14 +685,14 @@ def _solve_quadrature(
 def _solve_near_fold(
     area: float, v: float, width: float, rtol: float, br: _Branch, cheb: _Cheb
 ) -> np.ndarray:
-    """Find ``h`` in ``[h_c, h_k]`` with ``V(h) = v`` by bisection/secant (robust at a fold)."""
+    """Find ``h`` in ``[h_c, h_k]`` with ``V(h) = v`` by bisection (robust at a fold)."""
     k = max(int(np.searchsorted(br.v, v)) - 1, 0)
     z_hi = np.r_[br.x[k], br.v[k]]  # V(h_hi) <= v
     z_lo = np.r_[br.xc, br.vc]  # V(h_lo) = V_c >= v
     if v >= br.vc:
         return br.xc.copy()
     a, b = z_lo[2], z_hi[2]
-    fa, fb = z_lo[4] - v, z_hi[4] - v
+    fa = z_lo[4] - v
     za, zb = z_lo, z_hi
     for _ in range(200):
         m = 0.5 * (a + b)
@@ -688,7 +703,7 @@ def _solve_near_fold(
         if (fm > 0) == (fa > 0):
             a, fa, za = m, fm, zm
         else:
-            b, fb, zb = m, fm, zm
+            b, zb = m, zm
     x0 = zm[:4]
 
     def fun(x: np.ndarray) -> np.ndarray:
@@ -703,9 +718,7 @@ def _solve_near_fold(
     return x0
 
 
-def _quad_state(
-    x: np.ndarray, v: float, area: float, width: float, cheb: _Cheb
-) -> LensSteadyState:
+def _quad_state(x: np.ndarray, v: float, area: float, width: float, cheb: _Cheb) -> LensSteadyState:
     phi, _ell, h, pl = (float(c) for c in x)
     f = _quad_films(x, v, cheb)
     films: dict[str, np.ndarray] = {}
@@ -935,10 +948,12 @@ def critical_velocity(area: float, *, tol: float = 1e-6, width: float = 1.0) -> 
     ``h``) for all areas tried, see the module docstring. ``tol`` is the requested
     absolute accuracy of ``velocity``; the internal accuracy (~1e-10) is always better,
     so a looser ``tol`` costs nothing extra and a tighter one than 1e-9 is refused.
+    Because ``V(h)`` is flat at a fold, ``height``/``phi``/pressures at the fold are only
+    accurate to ~1e-6. Cached per ``(area, width)``; a cold call takes ~0.1 s.
     """
     width = _check_width(width)
     area = _check_area(area, width)
-    if not (isinstance(tol, int | float) and 1e-9 <= tol <= 1e-1):
+    if not 1e-9 <= _real("tol", tol) <= 1e-1:
         raise ValueError(f"tol must be in [1e-9, 0.1], got {tol!r}")
     br = _branch(area, width)
     phi, ell, h, pl = (float(c) for c in br.xc)
