@@ -140,7 +140,7 @@ class DumpHeader:
 
     model: str = "SOAPFILM"  #: "STRING", "SOAPFILM" or "SIMPLEX"
     space_dimension: int = 3
-    surface_dimension: int | None = None
+    surface_dimension: int | None = None  #: 1 for STRING, 2 for SOAPFILM unless declared
     degree: str = "LINEAR"  #: "LINEAR", "QUADRATIC" or "LAGRANGE"
     lagrange_order: int | None = None
     torus: bool = False
@@ -982,6 +982,8 @@ class _Parser:
     # ------------------------------------------------------------------ frames
     def build(self) -> Dump:
         h = self.header
+        if h.surface_dimension is None:
+            h.surface_dimension = 1 if h.model == "STRING" else 2
         string = h.model == "STRING"
         coords = list(h.coordinate_names)
         core: dict[str, list[tuple[str, str, Any]]] = {

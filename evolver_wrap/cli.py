@@ -1,0 +1,145 @@
+"""Command-line interface: ``evolver-wrap run|plot|theory|validate ...``."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from . import __version__
+from .evolver import EvolverError
+from .run import Run, RunDirectoryError
+from .scene import DEFAULT_SCENE, Scene, SceneError, parse_override
+
+
+def load_scene(path: str | None, overrides: list[str]) -> Scene:
+    scene = Scene.from_toml(path) if path else DEFAULT_SCENE
+    if overrides:
+        scene = scene.with_overrides(dict(parse_override(o) for o in overrides))
+    return scene
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from .plots import plot_run
+    from .run import run
+
+    scene = load_scene(args.scene, args.set)
+    out = Path(args.out) if args.out else Path("runs") / f"lens-{scene.hash()}"
+    r = run(scene, out, overwrite=args.force, progress=None if not args.quiet else False,
+            command=sys.argv)
+    if not args.no_plot:
+        for p in plot_run(r):
+            _say(args, f"wrote {p}")
+    s = r.summary
+    keys = ["status", "height", "phi", "drive_pressure", "lens_pressure", "lens_area",
+            "lens_area_drift", "t_end", "steps", "wall_s"]
+    print(json.dumps({k: s.get(k) for k in keys}, indent=2))
+    _say(args, f"run directory: {out}")
+    return 0 if s.get("status") != "failed" else 1
+
+
+def cmd_plot(args: argparse.Namespace) -> int:
+    from .plots import plot_run
+
+    r = Run(Path(args.run_dir))
+    if not (r.path / "manifest.json").exists():
+        raise RunDirectoryError(f"{r.path} is not a run directory (no manifest.json)")
+    for p in plot_run(r, times=args.times):
+        print(f"wrote {p}")
+    return 0
+
+
+def cmd_theory(args: argparse.Namespace) -> int:
+    from . import theory
+
+    if args.critical:
+        res = theory.critical_velocity(args.area)
+        print(json.dumps({"area": args.area, "critical_velocity": res.velocity,
+                          "height": res.height, "phi": res.phi,
+                          "drive_pressure": res.drive_pressure, "reason": res.reason}, indent=2))
+        return 0
+    try:
+        res = theory.steady_lens(args.area, args.velocity)
+    except theory.NoSteadyState as exc:
+        print(json.dumps({"area": args.area, "velocity": args.velocity,
+                          "status": "no_steady_state", "message": str(exc)}, indent=2))
+        return 1
+    print(json.dumps(res.as_dict(), indent=2))
+    return 0
+
+
+def cmd_validate(args: argparse.Namespace) -> int:
+    from .validate import validate
+
+    validate(areas=args.area, out=Path(args.out), n_velocities=args.points,
+             fraction=args.max_fraction, numerics=args.set, workers=args.workers,
+             quick=args.quick)
+    return 0
+
+
+def _say(args: argparse.Namespace, msg: str) -> None:
+    if not getattr(args, "quiet", False):
+        print(msg, file=sys.stderr)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="evolver-wrap",
+        description="Viscous-froth simulations of a bubble lens in a channel, through "
+                    "Surface Evolver (Vitasari & Cox).")
+    p.add_argument("--version", action="version", version=f"evolver_wrap {__version__}")
+    sub = p.add_subparsers(dest="command", required=True)
+
+    r = sub.add_parser("run", help="run one scene (default: the paper's dry lens, "
+                                   "A_b 0.205, V_d 2)")
+    r.add_argument("scene", nargs="?", help="scene TOML file (default scene if omitted)")
+    r.add_argument("--out", help="run directory (default runs/lens-<scene hash>)")
+    r.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
+                   help="override a scene value, e.g. --set drive.velocity=2.5")
+    r.add_argument("--force", action="store_true", help="replace an existing run directory")
+    r.add_argument("--no-plot", action="store_true", help="do not write the PNG pictures")
+    r.add_argument("--quiet", action="store_true", help="no progress bar or messages")
+    r.set_defaults(func=cmd_run)
+
+    pl = sub.add_parser("plot", help="draw a run's films and time series (PNG in the run dir)")
+    pl.add_argument("run_dir")
+    pl.add_argument("--times", type=float, nargs="+", help="times of the shapes to draw "
+                    "(nearest dumps; default initial and final)")
+    pl.set_defaults(func=cmd_plot)
+
+    t = sub.add_parser("theory", help="dry-limit steady travelling lens (no Evolver)")
+    t.add_argument("--area", type=float, default=0.205, help="lens area A_b")
+    t.add_argument("--velocity", type=float, default=2.0, help="driving velocity V_d")
+    t.add_argument("--critical", action="store_true", help="print the critical velocity")
+    t.set_defaults(func=cmd_theory)
+
+    v = sub.add_parser("validate", help="dry simulations against the theory (paper Fig. 2)")
+    v.add_argument("--area", type=float, nargs="+", default=[0.205], help="lens area(s)")
+    v.add_argument("--out", default="runs/validate", help="output directory")
+    v.add_argument("--points", type=int, default=8, help="velocities per area")
+    v.add_argument("--max-fraction", type=float, default=0.9,
+                   help="largest velocity as a fraction of the critical one")
+    v.add_argument("--set", action="append", default=[], metavar="numerics.KEY=VALUE",
+                   help="numerics override for every run")
+    v.add_argument("--workers", type=int, default=None, help="parallel runs (default: cores)")
+    v.add_argument("--quick", action="store_true", help="coarse and short: a smoke check")
+    v.set_defaults(func=cmd_validate)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except (SceneError, EvolverError, RunDirectoryError, FileNotFoundError) as exc:
+        print(f"evolver-wrap: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("evolver-wrap: interrupted; the run directory keeps what was done",
+              file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
