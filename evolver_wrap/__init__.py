@@ -5,3 +5,9 @@ wall) and y=H; flow in +x; film tension 1; drag coefficient 1.
 """
 
 __version__ = "0.1.0"
+
+from .run import Run, run  # noqa: E402
+from .scene import Channel, Drive, Lens, Numerics, Scene, SceneError  # noqa: E402
+
+__all__ = ["Channel", "Drive", "Lens", "Numerics", "Run", "Scene", "SceneError", "run",
+           "__version__"]

@@ -88,7 +88,8 @@ class Mesh:
         for x, y in points[1:-1]:
             ids.append(self.add_vertex(float(x), float(y)))
         ids.append(v_end)
-        return [self.add_edge(a, b, film=film, tension=tension) for a, b in zip(ids, ids[1:])]
+        pairs = zip(ids, ids[1:], strict=False)
+        return [self.add_edge(a, b, film=film, tension=tension) for a, b in pairs]
 
 
 def _arc(center: tuple[float, float], radius: float, a0: float, a1: float,

@@ -50,7 +50,7 @@ def plot_shapes(run: Run, path: Path | None = None, times: Sequence[float] | Non
     width = run.scene.channel.width
     fig, ax = plt.subplots(figsize=(6, 4.2))
     colors = plt.cm.viridis(np.linspace(0, 0.9, len(chosen)))
-    for (t, p), c in zip(chosen, colors):
+    for (t, p), c in zip(chosen, colors, strict=False):
         d = parse_dump(p)
         draw_films(ax, d, color=c, label=f"t = {t:.3g}",
                    shift_x=-junction_x(d) if centre else 0.0)
@@ -77,8 +77,9 @@ def plot_timeseries(run: Run, path: Path | None = None) -> Path:
     if ts.empty:
         raise ValueError(f"{run.path}: empty time series")
     fig, axes = plt.subplots(3, 1, figsize=(6, 6.5), sharex=True)
-    for ax, col, lab in zip(axes, ["height", "phi", "drive_pressure"],
-                            ["height h", "turning angle phi (rad)", "driving pressure P_d"]):
+    panels = [("height", "height h"), ("phi", "turning angle phi (rad)"),
+              ("drive_pressure", "driving pressure P_d")]
+    for ax, (col, lab) in zip(axes, panels, strict=True):
         ax.plot(ts["t"], ts[col], lw=1)
         ax.set_ylabel(lab)
         ax.grid(alpha=0.3)

@@ -1,0 +1,69 @@
+"""The scene model: TOML in and out, overrides, hashing, and refusal of bad input."""
+
+from __future__ import annotations
+
+import pytest
+
+from evolver_wrap.scene import DEFAULT_SCENE, Scene, SceneError, parse_override
+
+
+def test_toml_round_trip(tmp_path):
+    p = tmp_path / "s.toml"
+    p.write_text(DEFAULT_SCENE.to_toml())
+    assert Scene.from_toml(p) == DEFAULT_SCENE
+
+
+def test_static_scene_has_no_drive(tmp_path):
+    p = tmp_path / "s.toml"
+    p.write_text("[lens]\narea = 0.131\n")
+    s = Scene.from_toml(p)
+    assert s.drive is None and not s.dynamic and s.lens.area == 0.131
+
+
+def test_overrides_and_hash():
+    s = DEFAULT_SCENE.with_overrides(dict([parse_override("drive.velocity=2.5")]))
+    assert s.drive.velocity == 2.5
+    assert s.hash() != DEFAULT_SCENE.hash()
+    assert s.hash() == DEFAULT_SCENE.with_overrides({"drive.velocity": 2.5}).hash()
+    assert parse_override("numerics.precision=ld") == ("numerics.precision", "ld")
+
+
+@pytest.mark.parametrize(
+    "overrides, key",
+    [
+        ({"lens.area": -0.1}, "lens.area"),
+        ({"lens.area": 0.0}, "lens.area"),
+        ({"lens.area": 0.9}, "lens.area"),  # cannot fit a channel of width 1
+        ({"channel.width": 0.0}, "channel.width"),
+        ({"numerics.dt": -1e-5}, "numerics.dt"),
+        ({"numerics.dt": 0.0}, "numerics.dt"),
+        ({"numerics.segment_min": 0.0}, "numerics.segment_min"),
+        ({"numerics.segment_min": 0.02, "numerics.segment_max": 0.01}, "numerics.segment_max"),
+        ({"numerics.precision": "single"}, "numerics.precision"),
+        ({"drive.velocity": -1.0}, "drive.velocity"),
+        ({"numerics.t_max": 0.0}, "numerics.t_max"),
+        ({"numerics.steady_tol": 0.0}, "numerics.steady_tol"),
+        ({"lens.colour": 1}, "lens.colour"),
+        ({"numerics.dt": "fast"}, "numerics.dt"),
+    ],
+)
+def test_bad_values_are_refused_with_key_and_range(overrides, key):
+    with pytest.raises(SceneError) as exc:
+        DEFAULT_SCENE.with_overrides(overrides)
+    msg = str(exc.value)
+    assert key in msg
+    assert "allowed" in msg or "expected" in msg
+
+
+def test_unknown_section(tmp_path):
+    p = tmp_path / "s.toml"
+    p.write_text("[lens]\narea = 0.2\n[foam]\nx = 1\n")
+    with pytest.raises(SceneError, match="unknown section"):
+        Scene.from_toml(p)
+
+
+def test_malformed_toml(tmp_path):
+    p = tmp_path / "s.toml"
+    p.write_text("[lens\narea = ")
+    with pytest.raises(SceneError, match="not valid TOML"):
+        Scene.from_toml(p)
