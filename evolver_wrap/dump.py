@@ -20,7 +20,8 @@ actually writes, as far as this parser relies on it:
 * faces carry an ``/*area 1.4*/`` comment (only ``%g`` precision);
 * bodies with a volume constraint are written as
   ``volume 1.4 /*actual: 1.39999999905317*/ lagrange_multiplier 0.23`` (target, then
-  the actual volume in a comment, then the multiplier, i.e. the pressure), while
+  the actual volume in a comment, then the multiplier, which is what Evolver's
+  ``body.pressure`` returns for such a body), while
   bodies with a prescribed pressure are written as ``pressure 0.25`` with no volume
   at all; ``centerofmass`` is a bare flag;
 * colours may be written as names (``color red``);
@@ -222,8 +223,14 @@ class Dump:
 # ------------------------------------------------------------------------ lexing
 
 _INTEGER_TYPES = frozenset({"integer", "int", "ulong", "uint", "long"})
-_KIND_ALIASES = {"face": "facet", "faces": "facet", "facets": "facet", "vertices": "vertex",
-                 "edges": "edge", "bodies": "body"}
+_KIND_ALIASES = {
+    "face": "facet",
+    "faces": "facet",
+    "facets": "facet",
+    "vertices": "vertex",
+    "edges": "edge",
+    "bodies": "body",
+}
 
 _TOKEN_RE = re.compile(
     r"""
@@ -234,7 +241,7 @@ _TOKEN_RE = re.compile(
    |(?P<string>"[^"\n]*")
    |(?P<badstring>")
    |(?P<newline>\n)
-   |(?P<space>[ \t\f\v,;:\x1a]+)
+   |(?P<space>(?:[^\S\n]|[,;:\x1a])+)
    |(?P<punct>[{}=])
    |(?P<word>(?:[^\s,;:{}="\\/\x1a]|/(?![/*])|\\(?![ \t]*(?:\n|\Z)))+)
     """,
@@ -244,14 +251,35 @@ _TOKEN_RE = re.compile(
 _FLOAT_RE = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eEdD][+-]?\d+)?")
 _INT_RE = re.compile(r"[+-]?\d+")
 _HEX_RE = re.compile(r"[+-]?0[xX][0-9a-fA-F]+")
-_SPECIAL_FLOATS = {"nan": math.nan, "+nan": math.nan, "-nan": math.nan, "inf": math.inf,
-                   "+inf": math.inf, "-inf": -math.inf, "infinity": math.inf,
-                   "-infinity": -math.inf}
+_SPECIAL_FLOATS = {
+    "nan": math.nan,
+    "+nan": math.nan,
+    "-nan": math.nan,
+    "inf": math.inf,
+    "+inf": math.inf,
+    "-inf": -math.inf,
+    "infinity": math.inf,
+    "-infinity": -math.inf,
+}
 
 _COLORS = {
-    "clear": -1, "transparent": -1, "black": 0, "blue": 1, "green": 2, "cyan": 3, "red": 4,
-    "magenta": 5, "brown": 6, "lightgray": 7, "darkgray": 8, "lightblue": 9,
-    "lightgreen": 10, "lightcyan": 11, "lightred": 12, "lightmagenta": 13, "yellow": 14,
+    "clear": -1,
+    "transparent": -1,
+    "black": 0,
+    "blue": 1,
+    "green": 2,
+    "cyan": 3,
+    "red": 4,
+    "magenta": 5,
+    "brown": 6,
+    "lightgray": 7,
+    "darkgray": 8,
+    "lightblue": 9,
+    "lightgreen": 10,
+    "lightcyan": 11,
+    "lightred": 12,
+    "lightmagenta": 13,
+    "yellow": 14,
     "white": 15,
 }
 
@@ -316,12 +344,13 @@ class _Lexer:
             n -= 1
         return n
 
-    def lines(self, start: int = 0, line: int = 1) -> Iterator[_Line]:
+    def lines(self) -> Iterator[_Line]:
+        """Yield the logical lines of the text, in order."""
         tokens: list[_Tok] = []
         parts: list[str] = []
         comments: list[str] = []
-        first_line = line
-        for m in _TOKEN_RE.finditer(self.text, start):
+        line = first_line = 1
+        for m in _TOKEN_RE.finditer(self.text):
             kind = m.lastgroup
             value = m.group()
             if kind == "newline":
@@ -342,11 +371,15 @@ class _Lexer:
                 line += value.count("\n")
             elif kind == "badcomment":
                 raise DumpParseError(
-                    self.source, line, "unterminated /* comment (expected '*/' before the "
-                    "end of the file)", self.line_text(line))
+                    self.source,
+                    line,
+                    "unterminated /* comment (expected '*/' before the end of the file)",
+                    self.line_text(line),
+                )
             elif kind == "badstring":
-                raise DumpParseError(self.source, line, "unterminated string (expected '\"')",
-                                     self.line_text(line))
+                raise DumpParseError(
+                    self.source, line, "unterminated string (expected '\"')", self.line_text(line)
+                )
             else:  # word, punct, string
                 if not tokens:
                     first_line = line
@@ -358,18 +391,45 @@ class _Lexer:
 
 # ----------------------------------------------------------------------- parsing
 
-_SECTIONS = {"vertices": "vertex", "edges": "edge", "faces": "facet", "facets": "facet",
-             "bodies": "body", "read": "read"}
+_SECTIONS = {
+    "vertices": "vertex",
+    "edges": "edge",
+    "faces": "facet",
+    "facets": "facet",
+    "bodies": "body",
+    "read": "read",
+}
 _SECTION_ORDER = ["vertex", "edge", "facet", "body", "read"]
-_SECTION_TITLE = {"vertex": "vertices", "edge": "edges", "facet": "faces", "body": "bodies",
-                  "read": "read"}
+_SECTION_TITLE = {
+    "vertex": "vertices",
+    "edge": "edges",
+    "facet": "faces",
+    "body": "bodies",
+    "read": "read",
+}
 
 # Bare flags that may follow the defining data of an element.
 _FLAGS = {
-    "vertex": {"fixed", "bare", "axial_point", "triple_point", "tetra_point", "hit_partner",
-               "no_hessian_normal", "no_refine", "nodisplay"},
-    "edge": {"fixed", "bare", "no_refine", "no_transform", "noncontent", "nodisplay",
-             "hit_partner"},
+    "vertex": {
+        "fixed",
+        "bare",
+        "axial_point",
+        "triple_point",
+        "tetra_point",
+        "hit_partner",
+        "no_hessian_normal",
+        "no_refine",
+        "nodisplay",
+    },
+    "edge": {
+        "fixed",
+        "bare",
+        "no_refine",
+        "no_transform",
+        "noncontent",
+        "nodisplay",
+        "hit_partner",
+    },
     "facet": {"fixed", "no_refine", "no_transform", "noncontent", "nodisplay", "no_display"},
     "body": {"centerofmass", "fixed"},
 }
@@ -378,17 +438,31 @@ _REALS = {
     "vertex": {},
     "edge": {"tension": "tension", "density": "tension"},
     "facet": {"tension": "tension", "density": "tension", "opacity": "opacity"},
-    "body": {"volume": "volume", "volconst": "volconst", "actual_volume": "actual_volume",
-             "pressure": "pressure", "lagrange_multiplier": "lagrange_multiplier",
-             "density": "density"},
+    "body": {
+        "volume": "volume",
+        "volconst": "volconst",
+        "actual_volume": "actual_volume",
+        "pressure": "pressure",
+        "lagrange_multiplier": "lagrange_multiplier",
+        "density": "density",
+    },
 }
 # Keywords followed by one integer value: keyword -> column.
 _INTS = {
     "vertex": {"original": "original", "boundary": "boundary", "boundaries": "boundary"},
-    "edge": {"original": "original", "boundary": "boundary", "boundaries": "boundary",
-             "wrap": "wrap"},
-    "facet": {"original": "original", "boundary": "boundary", "boundaries": "boundary",
-              "phase": "phase", "orientation": "orientation"},
+    "edge": {
+        "original": "original",
+        "boundary": "boundary",
+        "boundaries": "boundary",
+        "wrap": "wrap",
+    },
+    "facet": {
+        "original": "original",
+        "boundary": "boundary",
+        "boundaries": "boundary",
+        "phase": "phase",
+        "orientation": "orientation",
+    },
     "body": {"original": "original", "phase": "phase"},
 }
 _COLOR_WORDS = {
@@ -400,8 +474,7 @@ _COLOR_WORDS = {
 _CONSTRAINT_WORDS = {"constraint", "constraints"}
 _CONSTRAINT_SUBLINE = re.compile(r"(function|formula|energy|content|[ec]\d+)$", re.I)
 _CONSTRAINT_FLAGS = {"convex", "nonwall", "nonnegative", "nonpositive", "global"}
-_MODEL_WORDS = {"string": "STRING", "soapfilm": "SOAPFILM",
-                "simplex_representation": "SIMPLEX"}
+_MODEL_WORDS = {"string": "STRING", "soapfilm": "SOAPFILM", "simplex_representation": "SIMPLEX"}
 _DEGREE_WORDS = {"linear": "LINEAR", "quadratic": "QUADRATIC", "lagrange": "LAGRANGE"}
 _ATTR_DECL_RE = re.compile(
     r"define\s+(vertex|edge|facet|face|body|facetedge)\s+attribute\s+([A-Za-z_]\w*)\s+"
@@ -461,14 +534,19 @@ class _Parser:
     def eof_error(self, section: str | None) -> DumpParseError:
         line = self.lexer.last_line
         if section is None:
-            reason = ("unexpected end of file in the top section (truncated?): expected the "
-                      "'vertices' section")
+            reason = (
+                "unexpected end of file in the top section (truncated?): expected the "
+                "'vertices' section"
+            )
         else:
             title = _SECTION_TITLE[section]
-            later = [_SECTION_TITLE[s] for s in _SECTION_ORDER[_SECTION_ORDER.index(section) + 1:]]
-            reason = (f"unexpected end of file in the '{title}' section (truncated?): expected "
-                      f"more {title} lines or " + " / ".join(repr(s) for s in later)
-                      + "; an Evolver dump ends with a 'read' section")
+            later = [_SECTION_TITLE[s] for s in _SECTION_ORDER[_SECTION_ORDER.index(section) + 1 :]]
+            reason = (
+                f"unexpected end of file in the '{title}' section (truncated?): expected "
+                f"more {title} lines or "
+                + " / ".join(repr(s) for s in later)
+                + "; an Evolver dump ends with a 'read' section"
+            )
         return DumpParseError(self.source, line, reason, self.lexer.line_text(line))
 
     # ------------------------------------------------------------------ driver
@@ -488,13 +566,17 @@ class _Parser:
             if words and words[0].kind == "word" and words[0].value.lower() in _SECTIONS:
                 new = _SECTIONS[words[0].value.lower()]
                 if section is not None and (
-                        _SECTION_ORDER.index(new) <= _SECTION_ORDER.index(section)):
-                    raise self.error(ll.line, f"unexpected section keyword "
-                                     f"'{words[0].value}' after the "
-                                     f"'{_SECTION_TITLE[section]}' section")
+                    _SECTION_ORDER.index(new) <= _SECTION_ORDER.index(section)
+                ):
+                    raise self.error(
+                        ll.line,
+                        f"unexpected section keyword "
+                        f"'{words[0].value}' after the "
+                        f"'{_SECTION_TITLE[section]}' section",
+                    )
                 section = new
                 if section == "read":
-                    self.read_section = self.text[ll.end:]
+                    self.read_section = self.text[ll.end :]
                     break
                 continue
             if section is None:
@@ -508,9 +590,12 @@ class _Parser:
                 self.element_line(section, ll)
         else:
             if section is None and depth > 0:
-                raise DumpParseError(self.source, pending[0].line,
-                                     "unbalanced '{' in the top section (expected '}')",
-                                     self.lexer.line_text(pending[0].line))
+                raise DumpParseError(
+                    self.source,
+                    pending[0].line,
+                    "unbalanced '{' in the top section (expected '}')",
+                    self.lexer.line_text(pending[0].line),
+                )
             if section is None:
                 raise self.eof_error(None)
             if self.require_read:
@@ -560,7 +645,11 @@ class _Parser:
             self.constraint_line(ll, words)
         elif key == "boundary":
             self.boundary_line(ll, words)
-        elif self._current_constraint is not None and _CONSTRAINT_SUBLINE.match(key):
+        elif (
+            self._current_constraint is not None
+            and _CONSTRAINT_SUBLINE.match(key)
+            and not (key == "function" and self._current_constraint.formula)
+        ):
             self.constraint_subline(ll, key, rest_text)
             return
         elif self._current_boundary is not None and re.fullmatch(r"x\d+", key):
@@ -573,9 +662,8 @@ class _Parser:
             if name not in target:
                 target.append(name)
             self.quantity_names[name.lower()] = name
-            h.settings[f"{key} {name}"] = ll.text[len(first):].strip()
-        elif self._last_setting is not None and all(
-                _number(t.value) is not None for t in words):
+            h.settings[f"{key} {name}"] = ll.text[len(first) :].strip()
+        elif self._last_setting is not None and all(_number(t.value) is not None for t in words):
             row = tuple(float(_number(t.value) or 0.0) for t in words)
             h.settings_rows.setdefault(self._last_setting, []).append(row)
             return
@@ -614,15 +702,19 @@ class _Parser:
             raise self.error(ll.line, f"expected a value for PARAMETER {name}")
         value = _number(words[idx].value)
         if value is None:
-            raise self.error(ll.line, f"expected a numeric value for PARAMETER {name}, got "
-                             f"'{words[idx].value}'")
+            raise self.error(
+                ll.line, f"expected a numeric value for PARAMETER {name}, got '{words[idx].value}'"
+            )
         self.parameters[name] = value
 
     def attribute_decl(self, ll: _Line) -> None:
         m = _ATTR_DECL_RE.match(ll.text)
         if m is None:
-            raise self.error(ll.line, "malformed attribute declaration (expected 'define "
-                             "<vertex|edge|facet|body> attribute <name> <type>[dims]')")
+            raise self.error(
+                ll.line,
+                "malformed attribute declaration (expected 'define "
+                "<vertex|edge|facet|body> attribute <name> <type>[dims]')",
+            )
         kind = _KIND_ALIASES.get(m.group(1).lower(), m.group(1).lower())
         dims: list[int] = []
         for d in re.findall(r"\[\s*([^\]]*)\]", m.group(4)):
@@ -638,8 +730,9 @@ class _Parser:
         number = _integer(words[1].value) if len(words) > 1 else None
         if number is None:
             # named constraints: keep the name as a setting, numbers are what elements use
-            self.header.settings[ll.text.split()[0].lower() + " " + (
-                words[1].value if len(words) > 1 else "")] = ll.text
+            self.header.settings[
+                ll.text.split()[0].lower() + " " + (words[1].value if len(words) > 1 else "")
+            ] = ll.text
             self._current_constraint = None
             return
         flags = []
@@ -658,7 +751,7 @@ class _Parser:
                 self._current_constraint = con
                 rest = ll.text
                 pos = re.search(rf"\b{re.escape(words[i].value)}\b", rest)
-                tail = rest[pos.end():].lstrip(" \t:,;").rstrip() if pos else ""
+                tail = rest[pos.end() :].lstrip(" \t:,;").rstrip() if pos else ""
                 self.constraint_subline(ll, w, tail)
                 con.flags = tuple(flags)
                 return
@@ -673,9 +766,10 @@ class _Parser:
         if key in ("function", "formula"):
             con.formula = rest
         elif key in ("energy", "content"):
-            if rest:
-                self.constraint_subline(ll, rest.split()[0].lower(),
-                                        rest[len(rest.split()[0]):].strip())
+            # the first component may follow on the same line: "ENERGY: e1: 0"
+            m = re.fullmatch(r"([ec]\d+)\s*:?\s*(.*)", rest, re.I | re.S)
+            if m is not None:
+                self.constraint_subline(ll, m.group(1).lower(), m.group(2).strip())
         elif key[0] == "e":
             con.energy = (*con.energy, rest)
         else:
@@ -706,8 +800,11 @@ class _Parser:
             return  # only comments
         eid = _integer(tok.value) if tok.kind == "word" else None
         if eid is None or eid <= 0:
-            raise self.error(tok.line, f"expected a positive {kind} id (or a section "
-                             f"keyword) at the start of the line, got '{tok.value}'")
+            raise self.error(
+                tok.line,
+                f"expected a positive {kind} id (or a section "
+                f"keyword) at the start of the line, got '{tok.value}'",
+            )
         if eid in self.ids[kind]:
             raise self.error(tok.line, f"duplicate {kind} id {eid}")
         row: dict[str, Any] = {"id": eid}
@@ -715,6 +812,9 @@ class _Parser:
             self.vertex_data(ll, cur, row)
         elif kind == "edge":
             self.edge_data(ll, cur, row)
+        elif kind == "facet" and self.header.model == "SIMPLEX":
+            row["vertices"] = self.vertex_list(ll, cur, "facet", eid)
+            self.seen_cols["facet"]["vertices"] = "object"
         elif kind == "facet":
             row["edges"] = self.signed_refs(ll, cur, "edge", eid, minimum=1)
         else:
@@ -731,8 +831,10 @@ class _Parser:
                 break
             values.append(v)
             cur.next()
-        on_boundary = any(t.kind == "word" and t.value.lower() in ("boundary", "boundaries")
-                          for t in ll.tokens[cur.pos:])
+        on_boundary = any(
+            t.kind == "word" and t.value.lower() in ("boundary", "boundaries")
+            for t in ll.tokens[cur.pos :]
+        )
         dim = self.header.space_dimension
         names = self.header.coordinate_names
         if on_boundary:
@@ -745,64 +847,93 @@ class _Parser:
         if len(values) != dim:
             bad = cur.peek()
             what = f", then '{bad.value}'" if bad is not None and len(values) < dim else ""
-            raise self.error(ll.line, f"expected {dim} numeric coordinates for vertex "
-                             f"{row['id']}, got {len(values)}{what}")
+            raise self.error(
+                ll.line,
+                f"expected {dim} numeric coordinates for vertex "
+                f"{row['id']}, got {len(values)}{what}",
+            )
         row.update(zip(names, values, strict=True))
 
     def edge_data(self, ll: _Line, cur: _Cursor, row: dict[str, Any]) -> None:
         verts: list[int] = []
         tok = cur.peek()
-        if tok is not None and tok.kind == "word" and tok.value.lower() == "vertices":
-            cur.next()
-            while (tok := cur.peek()) is not None and tok.kind == "word" and (
-                    _integer(tok.value) is not None):
-                verts.append(self.vertex_ref(ll, tok, row["id"]))
+        listed = tok is not None and tok.kind == "word" and tok.value.lower() == "vertices"
+        if listed or self.header.model == "SIMPLEX":
+            # Lagrange model ("vertices v1 ... vn") or simplex model (ordered vertex list)
+            if listed:
                 cur.next()
-            if len(verts) < 2:
-                raise self.error(ll.line, f"expected at least 2 vertices for edge {row['id']}")
+            verts = list(self.vertex_list(ll, cur, "edge", row["id"]))
             row["v1"], row["v2"] = verts[0], verts[-1]
             row["vertices"] = tuple(verts)
+            self.seen_cols["edge"]["vertices"] = "object"
             return
         for _ in range(2):
             cur.skip_comments()
             tok = cur.peek()
             if tok is None or tok.kind != "word" or _integer(tok.value) is None:
                 got = "end of line" if tok is None else f"'{tok.value}'"
-                raise self.error(ll.line, f"expected 2 vertex ids (tail, head) for edge "
-                                 f"{row['id']}, got {len(verts)} and then {got}")
+                raise self.error(
+                    ll.line,
+                    f"expected 2 vertex ids (tail, head) for edge "
+                    f"{row['id']}, got {len(verts)} and then {got}",
+                )
             verts.append(self.vertex_ref(ll, tok, row["id"]))
             cur.next()
         row["v1"], row["v2"] = verts
         # quadratic midpoint, possibly announced by a /*midpt*/ comment
         midpt = any("midpt" in c.value.lower() for c in cur.skip_comments())
         tok = cur.peek()
-        if tok is not None and tok.kind == "word" and _integer(tok.value) is not None and (
-                midpt or self.header.degree == "QUADRATIC"):
+        if (
+            tok is not None
+            and tok.kind == "word"
+            and _integer(tok.value) is not None
+            and (midpt or self.header.degree == "QUADRATIC")
+        ):
             row["midv"] = self.vertex_ref(ll, tok, row["id"])
             self.seen_cols["edge"]["midv"] = "Int64"
             cur.next()
         # torus wrap signs
         signs = []
-        while (tok := cur.peek()) is not None and tok.kind == "word" and (
-                tok.value in ("+", "*", "-")):
+        while (
+            (tok := cur.peek()) is not None
+            and tok.kind == "word"
+            and (tok.value in ("+", "*", "-"))
+        ):
             signs.append(tok.value)
             cur.next()
         if signs:
             row["wrap"] = "".join(signs)
             self.seen_cols["edge"]["wrap"] = "object"
 
-    def vertex_ref(self, ll: _Line, tok: _Tok, eid: int) -> int:
+    def vertex_ref(self, ll: _Line, tok: _Tok, eid: int, owner: str = "edge") -> int:
         v = _integer(tok.value)
         if v is None or v <= 0:
-            raise self.error(tok.line, f"expected a positive vertex id in edge {eid}, got "
-                             f"'{tok.value}'")
+            raise self.error(
+                tok.line, f"expected a positive vertex id in {owner} {eid}, got '{tok.value}'"
+            )
         if v not in self.ids["vertex"]:
-            raise self.error(tok.line, f"edge {eid} refers to vertex {v}, which is not in the "
-                             "vertices section")
+            raise self.error(
+                tok.line,
+                f"{owner} {eid} refers to vertex {v}, which is not in the vertices section",
+            )
         return v
 
-    def signed_refs(self, ll: _Line, cur: _Cursor, target: str, eid: int,
-                    minimum: int) -> tuple[int, ...]:
+    def vertex_list(self, ll: _Line, cur: _Cursor, owner: str, eid: int) -> tuple[int, ...]:
+        verts = []
+        while (
+            (tok := cur.peek()) is not None
+            and tok.kind == "word"
+            and (_integer(tok.value) is not None)
+        ):
+            verts.append(self.vertex_ref(ll, tok, eid, owner))
+            cur.next()
+        if len(verts) < 2:
+            raise self.error(ll.line, f"expected at least 2 vertex ids for {owner} {eid}")
+        return tuple(verts)
+
+    def signed_refs(
+        self, ll: _Line, cur: _Cursor, target: str, eid: int, minimum: int
+    ) -> tuple[int, ...]:
         owner = "facet" if target == "edge" else "body"
         refs: list[int] = []
         while (tok := cur.peek()) is not None and tok.kind == "word":
@@ -812,15 +943,17 @@ class _Parser:
             if r == 0:
                 raise self.error(tok.line, f"{owner} {eid}: {target} id 0 is not allowed")
             if abs(r) not in self.ids[target]:
-                raise self.error(tok.line, f"{owner} {eid} refers to {target} {abs(r)}, which is "
-                                 f"not in the {_SECTION_TITLE[target]} section")
+                raise self.error(
+                    tok.line,
+                    f"{owner} {eid} refers to {target} {abs(r)}, which is "
+                    f"not in the {_SECTION_TITLE[target]} section",
+                )
             refs.append(r)
             cur.next()
         if len(refs) < minimum:
             tok = cur.peek()
             got = "end of line" if tok is None else f"'{tok.value}'"
-            raise self.error(ll.line, f"expected signed {target} ids for {owner} {eid}, got "
-                             f"{got}")
+            raise self.error(ll.line, f"expected signed {target} ids for {owner} {eid}, got {got}")
         return tuple(refs)
 
     def attributes(self, kind: str, ll: _Line, cur: _Cursor, row: dict[str, Any]) -> None:
@@ -832,21 +965,27 @@ class _Parser:
                 self.element_comment(kind, tok, row)
                 continue
             if tok.kind != "word":
-                raise self.error(tok.line, f"unexpected '{tok.value}' in {kind} {eid} "
-                                 "(expected an attribute keyword)")
+                raise self.error(
+                    tok.line,
+                    f"unexpected '{tok.value}' in {kind} {eid} (expected an attribute keyword)",
+                )
             key = tok.value.lower()
             if key in _FLAGS[kind]:
                 row[key] = True
                 seen.setdefault(key, "bool")
             elif key in _CONSTRAINT_WORDS:
                 cons = []
-                while (t := cur.peek()) is not None and t.kind == "word" and (
-                        _integer(t.value) is not None):
+                while (
+                    (t := cur.peek()) is not None
+                    and t.kind == "word"
+                    and (_integer(t.value) is not None)
+                ):
                     cons.append(_integer(t.value))
                     cur.next()
                 if not cons:
-                    raise self.error(tok.line, f"expected constraint numbers after "
-                                     f"'{tok.value}' in {kind} {eid}")
+                    raise self.error(
+                        tok.line, f"expected constraint numbers after '{tok.value}' in {kind} {eid}"
+                    )
                 row["constraints"] = tuple(row.get("constraints", ())) + tuple(cons)
             elif key in _REALS[kind]:
                 col = _REALS[kind][key]
@@ -862,27 +1001,36 @@ class _Parser:
                 if t is not None and t.kind == "word":
                     value = _COLORS.get(t.value.lower(), _integer(t.value))
                 if value is None:
-                    raise self.error(tok.line, f"expected a colour after '{tok.value}' in "
-                                     f"{kind} {eid}")
+                    raise self.error(
+                        tok.line, f"expected a colour after '{tok.value}' in {kind} {eid}"
+                    )
                 row[key] = value
                 seen.setdefault(key, "Int64")
             elif key in attrs:
                 decl = attrs[key]
                 row[decl.name] = self.extra_value(cur, tok, decl, kind, eid)
             elif key in self.quantity_names or (
-                    key.endswith("-") and key[:-1] in self.quantity_names):
+                key.endswith("-") and key[:-1] in self.quantity_names
+            ):
                 # named quantity / method instance; a trailing '-' reverses orientation
                 name = self.quantity_names[key.rstrip("-")] + ("-" if key.endswith("-") else "")
                 nxt = cur.peek()
-                if not key.endswith("-") and nxt is not None and nxt.kind == "word" and (
-                        nxt.value == "-"):
+                if (
+                    not key.endswith("-")
+                    and nxt is not None
+                    and nxt.kind == "word"
+                    and (nxt.value == "-")
+                ):
                     name += "-"
                     cur.next()
                 row["quantities"] = (*row.get("quantities", ()), name)
                 seen.setdefault("quantities", "object")
             else:
-                raise self.error(tok.line, f"unexpected token '{tok.value}' in {kind} {eid} "
-                                 "(not an Evolver keyword nor a declared extra attribute)")
+                raise self.error(
+                    tok.line,
+                    f"unexpected token '{tok.value}' in {kind} {eid} "
+                    "(not an Evolver keyword nor a declared extra attribute)",
+                )
 
     def element_comment(self, kind: str, tok: _Tok, row: dict[str, Any]) -> None:
         text = tok.value.strip()
@@ -890,10 +1038,13 @@ class _Parser:
         if m is not None:
             value = _number(m.group(2))
             if value is None:
-                raise self.error(tok.line, f"malformed /*{text}*/ comment in {kind} "
-                                 f"{row['id']} (expected a number)")
+                raise self.error(
+                    tok.line,
+                    f"malformed /*{text}*/ comment in {kind} {row['id']} (expected a number)",
+                )
             col = {"actual": "actual_volume", "area": "area", "length": "length"}[
-                m.group(1).lower()]
+                m.group(1).lower()
+            ]
             row.setdefault(col, value)
             self.seen_cols[kind].setdefault(col, "float")
             return
@@ -909,8 +1060,9 @@ class _Parser:
         value = _number(t.value) if t is not None and t.kind == "word" else None
         if value is None:
             got = "end of line" if t is None else f"'{t.value}'"
-            raise self.error(tok.line, f"expected a number after '{tok.value}' in {kind} "
-                             f"{eid}, got {got}")
+            raise self.error(
+                tok.line, f"expected a number after '{tok.value}' in {kind} {eid}, got {got}"
+            )
         return value
 
     def int_value(self, cur: _Cursor, tok: _Tok, kind: str, eid: int) -> int:
@@ -918,12 +1070,12 @@ class _Parser:
         value = _integer(t.value) if t is not None and t.kind == "word" else None
         if value is None:
             got = "end of line" if t is None else f"'{t.value}'"
-            raise self.error(tok.line, f"expected an integer after '{tok.value}' in {kind} "
-                             f"{eid}, got {got}")
+            raise self.error(
+                tok.line, f"expected an integer after '{tok.value}' in {kind} {eid}, got {got}"
+            )
         return value
 
-    def extra_value(self, cur: _Cursor, tok: _Tok, decl: AttributeDecl, kind: str,
-                    eid: int) -> Any:
+    def extra_value(self, cur: _Cursor, tok: _Tok, decl: AttributeDecl, kind: str, eid: int) -> Any:
         where = f"attribute '{decl.name}' of {kind} {eid}"
         if not decl.dims:
             t = cur.next()
@@ -936,8 +1088,11 @@ class _Parser:
         if nxt is not None and nxt.kind == "punct" and nxt.value == "{":
             value = self.brace_group(cur, decl, tok.line, where)
             if _shape(value) != decl.dims:
-                raise self.error(tok.line, f"expected an array of shape {list(decl.dims)} for "
-                                 f"{where}, got shape {list(_shape(value))}")
+                raise self.error(
+                    tok.line,
+                    f"expected an array of shape {list(decl.dims)} for "
+                    f"{where}, got shape {list(_shape(value))}",
+                )
             return value
         # datafile style: the right number of plain values
         n = math.prod(decl.dims)
@@ -988,18 +1143,35 @@ class _Parser:
         coords = list(h.coordinate_names)
         core: dict[str, list[tuple[str, str, Any]]] = {
             "vertex": [(c, "float", math.nan) for c in coords]
-            + [("fixed", "bool", False), ("constraints", "object", ()),
-               ("original", "Int64", None)],
-            "edge": [("v1", "int", None), ("v2", "int", None), ("fixed", "bool", False),
-                     ("constraints", "object", ()),
-                     ("tension", "float", 1.0 if string else 0.0), ("original", "Int64", None)],
-            "facet": [("edges", "object", ()), ("fixed", "bool", False),
-                      ("constraints", "object", ()), ("tension", "float", 1.0),
-                      ("original", "Int64", None)],
-            "body": [("facets", "object", ()), ("volume", "float", math.nan),
-                     ("actual_volume", "float", math.nan), ("pressure", "float", math.nan),
-                     ("lagrange_multiplier", "float", math.nan), ("density", "float", 0.0),
-                     ("original", "Int64", None)],
+            + [
+                ("fixed", "bool", False),
+                ("constraints", "object", ()),
+                ("original", "Int64", None),
+            ],
+            "edge": [
+                ("v1", "int", None),
+                ("v2", "int", None),
+                ("fixed", "bool", False),
+                ("constraints", "object", ()),
+                ("tension", "float", 1.0 if string else 0.0),
+                ("original", "Int64", None),
+            ],
+            "facet": [
+                ("edges", "object", ()),
+                ("fixed", "bool", False),
+                ("constraints", "object", ()),
+                ("tension", "float", 1.0),
+                ("original", "Int64", None),
+            ],
+            "body": [
+                ("facets", "object", ()),
+                ("volume", "float", math.nan),
+                ("actual_volume", "float", math.nan),
+                ("pressure", "float", math.nan),
+                ("lagrange_multiplier", "float", math.nan),
+                ("density", "float", 0.0),
+                ("original", "Int64", None),
+            ],
         }
         frames = {}
         for kind, spec in core.items():
@@ -1021,8 +1193,16 @@ class _Parser:
                     columns.append((col, dtype, default))
                     names.add(col)
             frames[kind] = _frame(self.rows[kind], columns)
-        return Dump(self.source, h, self.parameters, frames["vertex"], frames["edge"],
-                    frames["facet"], frames["body"], self.read_section)
+        return Dump(
+            self.source,
+            h,
+            self.parameters,
+            frames["vertex"],
+            frames["edge"],
+            frames["facet"],
+            frames["body"],
+            self.read_section,
+        )
 
 
 def _frame(rows: list[dict[str, Any]], columns: list[tuple[str, str, Any]]) -> pd.DataFrame:
@@ -1038,8 +1218,9 @@ def _frame(rows: list[dict[str, Any]], columns: list[tuple[str, str, Any]]) -> p
             series = pd.Series(values, index=index, dtype="int64")
         elif dtype in ("Int64", "intattr"):
             missing = any(v is None for v in values)
-            series = pd.Series(values, index=index,
-                               dtype="Int64" if (missing or dtype == "Int64") else "int64")
+            series = pd.Series(
+                values, index=index, dtype="Int64" if (missing or dtype == "Int64") else "int64"
+            )
         else:
             series = pd.Series(values, index=index, dtype=object)
         data[col] = series
@@ -1049,7 +1230,7 @@ def _frame(rows: list[dict[str, Any]], columns: list[tuple[str, str, Any]]) -> p
 def _rest(text: str, first: str) -> str:
     """Text of a line after its first word, without the separating ':' or spaces."""
     if text.lower().startswith(first.lower()):
-        return text[len(first):].lstrip(" \t:,;").rstrip()
+        return text[len(first) :].lstrip(" \t:,;").rstrip()
     return ""
 
 
@@ -1062,9 +1243,13 @@ def _brace_balance(tokens: Iterable[_Tok]) -> int:
 
 
 def _join(lines: list[_Line]) -> _Line:
-    return _Line(lines[0].line, [t for ll in lines for t in ll.tokens],
-                 " ".join(ll.text for ll in lines),
-                 [c for ll in lines for c in ll.line_comments], lines[-1].end)
+    return _Line(
+        lines[0].line,
+        [t for ll in lines for t in ll.tokens],
+        " ".join(ll.text for ll in lines),
+        [c for ll in lines for c in ll.line_comments],
+        lines[-1].end,
+    )
 
 
 def _shape(value: Any) -> tuple[int, ...]:
@@ -1082,7 +1267,7 @@ def _reshape(flat: list[Any], dims: tuple[int, ...]) -> Any:
     if len(dims) == 1:
         return tuple(flat)
     step = math.prod(dims[1:])
-    return tuple(_reshape(flat[i * step:(i + 1) * step], dims[1:]) for i in range(dims[0]))
+    return tuple(_reshape(flat[i * step : (i + 1) * step], dims[1:]) for i in range(dims[0]))
 
 
 # --------------------------------------------------------------------- public API
@@ -1119,14 +1304,17 @@ def edge_lengths(dump: Dump) -> pd.Series:
     xyz = dump.vertices.loc[:, list(dump.header.coordinate_names)]
     tail = xyz.loc[dump.edges["v1"]].to_numpy(float)
     head = xyz.loc[dump.edges["v2"]].to_numpy(float)
-    return pd.Series(np.linalg.norm(head - tail, axis=1), index=dump.edges.index,
-                     name="length")
+    return pd.Series(np.linalg.norm(head - tail, axis=1), index=dump.edges.index, name="length")
 
 
 def _require_planar(dump: Dump, what: str) -> None:
-    if dump.header.space_dimension != 2:
-        raise ValueError(f"{what} needs a 2D dump (SPACE_DIMENSION 2), "
-                         f"{dump.source} has {dump.header.space_dimension}")
+    h = dump.header
+    if h.space_dimension != 2:
+        raise ValueError(
+            f"{what} needs a 2D dump (SPACE_DIMENSION 2), {dump.source} has {h.space_dimension}"
+        )
+    if h.model == "SIMPLEX":
+        raise ValueError(f"{what} does not support the simplex model ({dump.source})")
 
 
 def facet_areas(dump: Dump) -> pd.Series:
@@ -1136,14 +1324,18 @@ def facet_areas(dump: Dump) -> pd.Series:
     negative id), so counter-clockwise loops are positive, like Evolver's facet area.
     """
     _require_planar(dump, "facet_areas")
+    if dump.header.torus:
+        raise ValueError(f"facet_areas: torus dumps need unwrapping ({dump.source})")
     xy = dump.vertices[["x", "y"]]
     x = xy["x"].to_dict()
     y = xy["y"].to_dict()
     v1 = dump.edges["v1"].to_dict()
     v2 = dump.edges["v2"].to_dict()
     cross = {e: x[v1[e]] * y[v2[e]] - x[v2[e]] * y[v1[e]] for e in v1}
-    areas = [0.5 * math.fsum(cross[e] if e > 0 else -cross[-e] for e in loop)
-             for loop in dump.facets["edges"]]
+    areas = [
+        0.5 * math.fsum(cross[e] if e > 0 else -cross[-e] for e in loop)
+        for loop in dump.facets["edges"]
+    ]
     return pd.Series(areas, index=dump.facets.index, name="area", dtype="float64")
 
 
@@ -1154,13 +1346,15 @@ def body_areas(dump: Dump) -> pd.Series:
     reports as the body volume when no constraint content integrals are involved.
     """
     fa = facet_areas(dump).to_dict()
-    areas = [math.fsum(fa[f] if f > 0 else -fa[-f] for f in facets)
-             for facets in dump.bodies["facets"]]
+    areas = [
+        math.fsum(fa[f] if f > 0 else -fa[-f] for f in facets) for facets in dump.bodies["facets"]
+    ]
     return pd.Series(areas, index=dump.bodies.index, name="area", dtype="float64")
 
 
-def film_chains(dump: Dump, by: str = "film", values: Iterable[Any] | None = None,
-                exclude: Iterable[Any] = (0,)) -> dict[Any, list[int]]:
+def film_chains(
+    dump: Dump, by: str = "film", values: Iterable[Any] | None = None, exclude: Iterable[Any] = (0,)
+) -> dict[Any, list[int]]:
     """Ordered vertex ids of the edges grouped by the edge attribute ``by``.
 
     Each group must form one simple chain (open, or closed).  An open chain is walked
@@ -1189,23 +1383,27 @@ def film_chains(dump: Dump, by: str = "film", values: Iterable[Any] | None = Non
         values = sorted(v for v in pd.unique(col.dropna()) if v not in skip)
     out: dict[Any, list[int]] = {}
     for value in values:
-        group = dump.edges.loc[col == value, ["v1", "v2"]]
+        mask = (col == value).fillna(False).astype(bool)
+        group = dump.edges.loc[mask, ["v1", "v2"]]
         if group.empty:
             raise KeyError(f"{dump.source}: no edges with {by} == {value!r}")
         out[_py(value)] = _walk(group, f"{dump.source}: edges with {by} == {value!r}")
     return out
 
 
-def film_polylines(dump: Dump, by: str = "film", values: Iterable[Any] | None = None,
-                   exclude: Iterable[Any] = (0,)) -> dict[Any, np.ndarray]:
+def film_polylines(
+    dump: Dump, by: str = "film", values: Iterable[Any] | None = None, exclude: Iterable[Any] = (0,)
+) -> dict[Any, np.ndarray]:
     """Ordered ``(N, 2)`` coordinate arrays per value of an edge attribute.
 
     See :func:`film_chains` for the ordering rules and arguments.
     """
     _require_planar(dump, "film_polylines")
     xy = dump.vertices[["x", "y"]]
-    return {v: xy.loc[chain].to_numpy(float)
-            for v, chain in film_chains(dump, by, values, exclude).items()}
+    return {
+        v: xy.loc[chain].to_numpy(float)
+        for v, chain in film_chains(dump, by, values, exclude).items()
+    }
 
 
 def _py(value: Any) -> Any:
@@ -1233,7 +1431,8 @@ def _walk(group: pd.DataFrame, what: str) -> list[int]:
         # consistently oriented open chain: exactly one end is a tail only
         tail_ends = [v for v in ends if v in tails and v not in heads]
         consistent = len(tail_ends) == 1 and all(
-            sum(1 for _, _, s in adjacency[v] if s == 1) <= 1 for v in adjacency)
+            sum(1 for _, _, s in adjacency[v] if s == 1) <= 1 for v in adjacency
+        )
         start = tail_ends[0] if consistent else ends[0]
     chain = [start]
     used: set[int] = set()
@@ -1252,6 +1451,8 @@ def _walk(group: pd.DataFrame, what: str) -> list[int]:
         if closed and current == start:
             break
     if len(used) != len(group):
-        raise ValueError(f"{what} form more than one piece ({len(used)} of {len(group)} edges "
-                         "reached from the first end)")
+        raise ValueError(
+            f"{what} form more than one piece ({len(used)} of {len(group)} edges "
+            "reached from the first end)"
+        )
     return chain
