@@ -35,8 +35,13 @@ def rate(t: np.ndarray, a: np.ndarray) -> float:
 
 
 def summarise(ts: pd.DataFrame, scene: Scene, status: str, reason: str, *, steps: int,
-              wall_s: float, cpu_s: float) -> dict[str, Any]:
-    """The run's summary.json fields from its time series."""
+              wall_s: float, cpu_s: float,
+              windows: list[dict[str, float]] | None = None) -> dict[str, Any]:
+    """The run's summary.json fields from its time series.
+
+    For a steady run, ``height``, ``phi`` and ``drive_pressure`` are the means over the last
+    steady window (the values the stop rule judged); ``*_last`` are the final samples.
+    """
     out: dict[str, Any] = {"status": status, "reason": reason, "scene_hash": scene.hash(),
                            "area": scene.lens.area,
                            "velocity": scene.drive.velocity if scene.drive else 0.0}
@@ -46,6 +51,15 @@ def summarise(ts: pd.DataFrame, scene: Scene, status: str, reason: str, *, steps
     last = ts.iloc[-1]
     for key in ("height", "phi", "drive_pressure", "lens_pressure", "lens_area"):
         out[key] = float(last[key])
+    if status == "steady" and windows:
+        w = windows[-1]
+        for key in ("height", "phi", "drive_pressure"):
+            out[f"{key}_last"] = out[key]
+            out[key] = w[key]
+        out["steady_change"] = {"height": w["dh"], "phi": w["dphi"], "drive_pressure": w["dp"]}
+    if scene.drive is not None:
+        out["steady_window"] = scene.numerics.steady_window
+        out["steady_tol"] = scene.numerics.steady_tol
     t = ts["t"].to_numpy()
     out["t_end"] = float(last["t"])
     out["n_vertices"] = int(last["n_vertices"])

@@ -153,6 +153,7 @@ class _Stream:
         self.status = "failed"
         self.reason = "no STATUS line from Evolver"
         self.steps = 0
+        self.windows: list[dict[str, float]] = []
         self.t = 0.0
         self.t_max = t_max
         self.progress = progress
@@ -173,6 +174,11 @@ class _Stream:
             parts = line.split(maxsplit=2)
             self.status = parts[1]
             self.reason = parts[2] if len(parts) > 2 else ""
+        elif line.startswith("WINDOW "):
+            f = line.split()[1:]
+            self.windows.append({"t": float(f[0]), "height": float(f[1]), "phi": float(f[2]),
+                                 "drive_pressure": float(f[3]), "dh": float(f[4]),
+                                 "dphi": float(f[5]), "dp": float(f[6])})
         elif line.startswith("STEPS "):
             self.steps = int(line.split()[1])
 
@@ -261,7 +267,7 @@ def run(scene: Scene, out: str | Path, *, overwrite: bool = False, progress: boo
         close_bar()
     ts = read_timeseries(out / TIMESERIES_FILE)
     summary = summarise(ts, scene, stream.status, stream.reason, steps=stream.steps,
-                        wall_s=wall, cpu_s=cpu)
+                        wall_s=wall, cpu_s=cpu, windows=stream.windows)
     atomic_write_json(out / SUMMARY_FILE, summary)
     manifest.update({"end": _now(), "status": stream.status, "reason": stream.reason})
     atomic_write_json(out / MANIFEST_FILE, manifest)
