@@ -125,6 +125,11 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("--workers", type=int, default=None, help="parallel runs (default: cores)")
     v.add_argument("--quick", action="store_true", help="coarse and short: a smoke check")
     v.set_defaults(func=cmd_validate)
+
+    # sweeps, critical-velocity search and the paper's figures live in their own module
+    from .cli_sweep import register as register_sweep_commands
+
+    register_sweep_commands(sub)
     return p
 
 
