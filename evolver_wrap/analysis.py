@@ -44,7 +44,12 @@ def summarise(ts: pd.DataFrame, scene: Scene, status: str, reason: str, *, steps
     """
     out: dict[str, Any] = {"status": status, "reason": reason, "scene_hash": scene.hash(),
                            "area": scene.lens.area,
-                           "velocity": scene.drive.velocity if scene.drive else 0.0}
+                           "velocity": scene.drive.velocity if scene.drive else 0.0,
+                           "area_ratio": (scene.plateau_borders.area_ratio if scene.wet
+                                          else 0.0),
+                           "contact_angle": (scene.plateau_borders.contact_angle if scene.wet
+                                             else None),
+                           "area_feedback": scene.numerics.area_feedback}
     if ts.empty:
         out.update({"steps": steps, "wall_s": wall_s, "cpu_s": cpu_s, "t_end": 0.0})
         return out
@@ -64,6 +69,12 @@ def summarise(ts: pd.DataFrame, scene: Scene, status: str, reason: str, *, steps
     out["t_end"] = float(last["t"])
     out["n_vertices"] = int(last["n_vertices"])
     out["lens_area_drift"] = relative_drift(t, ts["lens_area"].to_numpy())
+    borders = [c for c in ts.columns if c.startswith("border_area_")]
+    if borders:
+        drifts = {c[len("border_area_"):]: relative_drift(t, ts[c].to_numpy()) for c in borders}
+        out["border_area_drift"] = max(abs(d) for d in drifts.values())
+        out["border_area_drifts"] = drifts
+        out["border_areas"] = {c[len("border_area_"):]: float(last[c]) for c in borders}
     if scene.drive is not None and len(ts) > 1:
         target = scene.drive.velocity * scene.channel.width
         measured = rate(t, ts["drive_area"].to_numpy())
@@ -93,3 +104,45 @@ def windowed_change(ts: pd.DataFrame, column: str, window: float) -> pd.Series:
         rel = np.abs(y - prev) / np.abs(y)
     rel[t - t[0] < window - 1e-12] = np.nan
     return pd.Series(rel, index=ts.index, name=f"{column}_change")
+
+
+def corner_angles(dump: Any, contact_angle: float | None = None) -> pd.DataFrame:
+    """The angle at every corner of a dump against its rule, from the end segments.
+
+    Rows: ``vertex``, ``kind`` (junction, apex or wall), ``angle`` and ``target`` in
+    radians, ``error``. A dry junction: the smallest of its three angles (target 2 pi/3). A
+    Plateau-border corner (junction or apex, wet): the angle between its two border
+    interfaces (target 2 theta). A wall contact: the angle between its segment and the wall
+    (target pi/2 dry, theta wet).
+    """
+    v, e = dump.vertices, dump.edges
+    films = e[e["film"] > 0]
+    rows = []
+    for vid, kind in v.loc[v["vkind"].isin([1, 2, 4]), "vkind"].items():
+        at = films[(films["v1"] == vid) | (films["v2"] == vid)]
+        p = v.loc[vid, ["x", "y"]].to_numpy(float)
+        dirs, tens = [], []
+        for _, ed in at.iterrows():
+            other = ed["v2"] if ed["v1"] == vid else ed["v1"]
+            d = v.loc[other, ["x", "y"]].to_numpy(float) - p
+            dirs.append(d / np.linalg.norm(d))
+            tens.append(float(ed["tension"]))
+        if kind == 2:
+            d = dirs[0]
+            angle = math.atan2(abs(d[1]), abs(d[0]))
+            target = math.pi / 2 if contact_angle is None else contact_angle
+            name = "wall"
+        elif contact_angle is None:
+            angs = [math.acos(np.clip(dirs[i] @ dirs[j], -1, 1))
+                    for i, j in ((0, 1), (1, 2), (0, 2))]
+            angle, target, name = min(angs), 2 * math.pi / 3, "junction"
+        else:
+            iface = [d for d, t in zip(dirs, tens, strict=True) if abs(t - 1.0) > 1e-9]
+            if len(iface) != 2:
+                continue
+            angle = math.acos(np.clip(iface[0] @ iface[1], -1, 1))
+            target = 2 * contact_angle
+            name = "junction" if kind == 1 else "apex"
+        rows.append({"vertex": int(vid), "kind": name, "angle": angle, "target": target,
+                     "error": angle - target})
+    return pd.DataFrame(rows)

@@ -15,7 +15,7 @@ from pathlib import Path
 import jinja2
 
 from . import __version__
-from .geometry import DRIVING, LENS, Mesh, dry_lens_mesh
+from .geometry import APEX, DRIVING, JUNCTION, LENS, Mesh, dry_lens_mesh, wet_lens_mesh
 from .scene import Scene
 
 #: Where templates/ and fe_scripts/ live (the repository root; override with
@@ -27,11 +27,11 @@ DATAFILE = "lens.fe"
 SCRIPT = "run.cmd"
 
 #: Per-vertex work attributes of the dynamics (reals), declared in the datafile.
-DYNAMIC_VERTEX_REALS = ["fx", "fy", "cx", "cy", "lsum", "mx", "my", "nx", "ny", "ww", "kn", "wcot"]
+DYNAMIC_VERTEX_REALS = ["fx", "fy", "cx", "cy", "lsum", "nx", "ny", "ww", "kn", "ddx", "ddy"]
 
 #: Static blocks always present; dynamic blocks in the order they are defined.
-STATIC_BLOCKS = ["globals", "report", "dump", "minimise"]
-DYNAMIC_BLOCKS = ["curvature", "pressure", "motion", "sweep", "junction", "wall", "regrid", "drive",
+STATIC_BLOCKS = ["globals", "report", "dump", "regrid", "minimise"]
+DYNAMIC_BLOCKS = ["curvature", "pressure", "sweep", "motion", "junction", "wall", "drive",
                   "steady", "guard", "stepper"]
 
 
@@ -58,13 +58,44 @@ def environment() -> jinja2.Environment:
 
 
 def effect_blocks(scene: Scene) -> list[str]:
-    """The script blocks a scene calls for (a static scene gets no stepping blocks)."""
-    return STATIC_BLOCKS + (DYNAMIC_BLOCKS if scene.dynamic else [])
+    """The script blocks a scene calls for (a static scene gets no stepping blocks; a dry
+    one no Plateau-border blocks)."""
+    if not scene.dynamic:
+        return list(STATIC_BLOCKS)
+    wall = "wall_contact_angle" if scene.wet else "wall"
+    return STATIC_BLOCKS + [wall if b == "wall" else b for b in DYNAMIC_BLOCKS]
 
 
 def build_mesh(scene: Scene) -> Mesh:
     seg = 0.5 * (scene.numerics.segment_min + scene.numerics.segment_max)
+    if scene.wet:
+        pb = scene.plateau_borders
+        return wet_lens_mesh(scene.lens.area, scene.channel.width, seg, pb.area_ratio,
+                             pb.contact_angle)
     return dry_lens_mesh(scene.lens.area, scene.channel.width, seg)
+
+
+def report_columns(mesh: Mesh) -> list[tuple[str, str, str]]:
+    """Time-series columns: (name, printf format, Evolver expression)."""
+    cols = [
+        ("t", "%.10g", "t_now"),
+        ("height", "%.15g", "height"),
+        ("phi", "%.15g", "phi"),
+        ("drive_pressure", "%.15g", f"pres[{DRIVING}]"),
+        ("lens_pressure", "%.15g", f"pres[{LENS}]"),
+        ("lens_area", "%.15g", f"body[{LENS}].volume"),
+        ("drive_area", "%.15g", f"body[{DRIVING}].volume"),
+    ]
+    for b in mesh.borders:
+        cols.append((f"border_area_{b.name}", "%.15g", f"body[{b.region}].volume"))
+        cols.append((f"border_pressure_{b.name}", "%.15g", f"pres[{b.region}]"))
+    cols += [
+        ("n_vertices", "%d", "vertex_count"),
+        ("seg_min_now", "%.6g", "min(edge where film > 0, length)"),
+        ("seg_max_now", "%.6g", "max(edge where film > 0, length)"),
+        ("n_regrid", "%d", "n_regrid"),
+    ]
+    return cols
 
 
 def render(scene: Scene) -> Rendered:
@@ -79,6 +110,12 @@ def render(scene: Scene) -> Rendered:
         "width": scene.channel.width,
         "films": mesh.films,
         "regions": mesh.bodies,
+        "borders": mesh.borders,
+        "wet": scene.wet,
+        "plateau_borders": scene.plateau_borders,
+        "corner_condition": " or ".join(
+            f"vkind == {k}" for k in ([JUNCTION, APEX] if scene.wet else [JUNCTION])),
+        "report_columns": report_columns(mesh),
         "drive_region": DRIVING,
         "lens_region": LENS,
         "leading_film": 3,
@@ -87,7 +124,8 @@ def render(scene: Scene) -> Rendered:
         "numerics": n,
         "blocks": effect_blocks(scene),
         "binary_hint": f"evolver-nox-{n.precision}",
-        "vertex_work_reals": DYNAMIC_VERTEX_REALS if scene.dynamic else [],
+        "vertex_work_reals": (DYNAMIC_VERTEX_REALS + (["wcot"] if scene.wet else [])
+                              if scene.dynamic else []),
     }
     return Rendered(
         datafile=env.get_template("lens.fe.j2").render(**ctx),

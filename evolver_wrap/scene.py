@@ -10,6 +10,9 @@ TOML sections and keys::
     [lens]      area           A_b, lens area
     [drive]     velocity       V_d = (1/H) dA/dt of the driving bubble; omit the section
                                for a static scene (equilibrium only)
+    [plateau_borders] area_ratio    A_PB/A_b, bulk Plateau border area over lens area
+                                    (0 or no section = dry foam)
+                      contact_angle theta in radians; gamma_PB = gamma / (2 cos theta)
     [numerics]  dt, segment_min, segment_max, precision ("d"|"ld"|"q"), t_max,
                 steady_tol, steady_window, report_interval, dump_interval,
                 area_feedback, detach_length, minimise_steps, junction_iterations,
@@ -27,7 +30,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .geometry import LENS_AREA_COEFF
+from .geometry import LENS_AREA_COEFF, border_radius, static_height
 
 
 class SceneError(ValueError):
@@ -53,6 +56,18 @@ class Drive:
 
 
 @dataclass(frozen=True)
+class PlateauBorders:
+    """Liquid at every vertex: a bulk border at the junction and one at each wall contact.
+
+    Each border keeps its area; the bulk one has area ``area_ratio * A_b`` and the wall ones,
+    with the same radius of curvature r, (4 - pi)/2 r^2 (2.66 times as much).
+    """
+
+    area_ratio: float = 0.01  #: A_PB / A_b
+    contact_angle: float = 0.18  #: theta (radians), cos(theta) = gamma / (2 gamma_PB)
+
+
+@dataclass(frozen=True)
 class Numerics:
     """Numerical protocol. Defaults are the paper's (dt 1e-5, segments 0.005-0.015)."""
 
@@ -67,7 +82,8 @@ class Numerics:
     dump_interval: float = 0.1  #: time between periodic dumps
     area_feedback: float = 0.0  #: k in dA/dt += k (A_target - A); 0 = off
     detach_length: float = 0.0  #: leading-film length that means detached; 0 = 3*segment_min
-    minimise_steps: int = 200  #: Evolver 'g' iterations per minimisation stage
+    minimise_steps: int = 300  #: Evolver 'g' iterations per minimisation round
+    minimise_rounds: int = 10  #: rounds of minimisation, each followed by regridding
     junction_iterations: int = 6  #: Newton iterations for the Fermat point per step
     timeout_s: float = 3600.0  #: wall-clock limit of the Evolver process
 
@@ -91,6 +107,7 @@ class Scene:
     channel: Channel = field(default_factory=Channel)
     lens: Lens = field(default_factory=Lens)
     drive: Drive | None = field(default_factory=Drive)
+    plateau_borders: PlateauBorders | None = None
     numerics: Numerics = field(default_factory=Numerics)
 
     # ------------------------------------------------------------------ properties
@@ -98,6 +115,11 @@ class Scene:
     def dynamic(self) -> bool:
         """True when the scene calls for viscous time stepping."""
         return self.drive is not None
+
+    @property
+    def wet(self) -> bool:
+        """True when the scene has Plateau borders (area_ratio > 0)."""
+        return self.plateau_borders is not None and self.plateau_borders.area_ratio > 0
 
     # ------------------------------------------------------------------ conversion
     def to_dict(self) -> dict[str, Any]:
@@ -107,13 +129,16 @@ class Scene:
         }
         if self.drive is not None:
             d["drive"] = dataclasses.asdict(self.drive)
+        if self.wet:
+            d["plateau_borders"] = dataclasses.asdict(self.plateau_borders)
         d["numerics"] = dataclasses.asdict(self.numerics)
         return d
 
     @classmethod
     def from_dict(cls, data: dict[str, Any], source: str = "scene") -> Scene:
         """Build and validate a scene; unknown sections or keys are errors."""
-        sections = {"channel": Channel, "lens": Lens, "drive": Drive, "numerics": Numerics}
+        sections = {"channel": Channel, "lens": Lens, "drive": Drive,
+                    "plateau_borders": PlateauBorders, "numerics": Numerics}
         unknown = set(data) - set(sections)
         if unknown:
             raise SceneError(
@@ -137,6 +162,9 @@ class Scene:
             parts[name] = kind(**kwargs)
         if "drive" not in parts:
             parts["drive"] = None
+        pb = parts.get("plateau_borders")
+        if pb is not None and pb.area_ratio == 0:
+            parts["plateau_borders"] = None  # area_ratio 0 is the dry foam
         scene = cls(**parts)
         scene.validate()
         return scene
@@ -168,6 +196,8 @@ class Scene:
             section, key = dotted.split(".")
             if section == "drive" and "drive" not in data:
                 data["drive"] = dataclasses.asdict(Drive())
+            if section == "plateau_borders" and section not in data:
+                data[section] = dataclasses.asdict(PlateauBorders())
             data.setdefault(section, {})[key] = value
         return Scene.from_dict(data, source="overrides")
 
@@ -189,6 +219,23 @@ class Scene:
         if self.drive is not None:
             v = self.drive.velocity
             _check("drive.velocity", v, 0 <= v <= 100 and math.isfinite(v), "in [0, 100]")
+        if self.plateau_borders is not None:
+            pb = self.plateau_borders
+            _check("plateau_borders.area_ratio", pb.area_ratio, 0 <= pb.area_ratio <= 0.05,
+                   "in [0, 0.05] (0 = dry; the paper uses 0.005-0.02)")
+            _check("plateau_borders.contact_angle", pb.contact_angle,
+                   0.05 <= pb.contact_angle <= 1.0,
+                   "in [0.05, 1.0] radians (the paper uses 0.11-0.43)")
+            if pb.area_ratio > 0:
+                r = border_radius(pb.area_ratio, a)
+                _check("plateau_borders.area_ratio", pb.area_ratio,
+                       r < 0.8 * static_height(a) / math.sqrt(3.0),
+                       f"small enough that the wall borders (radius {r:.3g}) fit under the "
+                       f"lens of area {a:g}")
+                seg_ok = n_seg_ok(r, self.numerics.segment_max)
+                _check("numerics.segment_max", self.numerics.segment_max, seg_ok,
+                       f"<= {r * math.pi / 6:.3g} so that every Plateau-border interface has "
+                       f"at least 2 segments (border radius {r:.3g})")
         n = self.numerics
         _check("numerics.dt", n.dt, 0 < n.dt <= 1e-2, "in (0, 0.01]")
         _check("numerics.segment_min", n.segment_min, 0 < n.segment_min < 0.2 * h,
@@ -215,9 +262,16 @@ class Scene:
                f"in [0, {0.5 * h:g})")
         _check("numerics.minimise_steps", n.minimise_steps, 1 <= n.minimise_steps <= 100000,
                "in [1, 100000]")
+        _check("numerics.minimise_rounds", n.minimise_rounds, 1 <= n.minimise_rounds <= 1000,
+               "in [1, 1000]")
         _check("numerics.junction_iterations", n.junction_iterations,
                1 <= n.junction_iterations <= 100, "in [1, 100]")
         _check("numerics.timeout_s", n.timeout_s, n.timeout_s > 0, "> 0")
+
+
+def n_seg_ok(radius: float, segment_max: float) -> bool:
+    """A border side (about a sixth of a circle of the border radius) gets >= 2 segments."""
+    return segment_max <= radius * math.pi / 6.0
 
 
 def _check(key: str, value: Any, ok: bool, allowed: str) -> None:

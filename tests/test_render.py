@@ -6,7 +6,7 @@ from evolver_wrap.render import DYNAMIC_BLOCKS, effect_blocks, render
 from evolver_wrap.scene import DEFAULT_SCENE, Scene
 
 STEPPING_MARKERS = ["procedure step()", "solve_pressures", "move_films", "place_junctions",
-                    "place_wall_contacts", "procedure regrid", "dt :=", "run_dynamics"]
+                    "place_wall_contacts", "dt :=", "run_dynamics", "record_sweep"]
 
 
 def test_static_scene_renders_no_viscous_stepping():
@@ -15,7 +15,8 @@ def test_static_scene_renders_no_viscous_stepping():
         assert marker not in r.script, marker
     assert "vfilm" not in r.datafile  # no stepping work attributes either
     assert "minimise()" in r.script
-    assert effect_blocks(Scene(drive=None)) == ["globals", "report", "dump", "minimise"]
+    assert effect_blocks(Scene(drive=None)) == ["globals", "report", "dump", "regrid",
+                                                "minimise"]
 
 
 def test_dynamic_scene_renders_every_stepping_block():
