@@ -1,9 +1,102 @@
-"""CLI subcommands for many runs: ``sweep``, ``critical``, ``reproduce`` (to be filled in)."""
+"""CLI subcommands for many runs: ``sweep`` and ``critical``.
+
+``evolver-wrap sweep [scene.toml] --grid drive.velocity=1:4:0.5 --grid lens.area=0.131,0.205
+--out runs/NAME`` runs the grid (see :mod:`evolver_wrap.sweep`);
+``evolver-wrap critical [scene.toml] --tol 0.01`` searches the critical driving velocity
+(see :mod:`evolver_wrap.critical`). Both take ``--set`` overrides like ``run``, and
+``--workers N`` or ``--scheduler tcp://HOST:PORT`` (Dask distributed).
+"""
 
 from __future__ import annotations
 
 import argparse
+import json
+import sys
+from pathlib import Path
+
+
+def _load_scene(args: argparse.Namespace):  # -> Scene (import kept lazy for start-up time)
+    from .cli import load_scene
+
+    return load_scene(args.scene, args.set)
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    """Run a grid; print the status counts. Exit 1 if any point failed or was skipped."""
+    from .sweep import parse_grids, sweep
+
+    scene = _load_scene(args)
+    grid = parse_grids(args.grid)
+    out = Path(args.out) if args.out else Path("runs") / f"sweep-{scene.hash()[:8]}"
+    table = sweep(scene, grid, out, workers=args.workers, scheduler=args.scheduler,
+                  progress=False if args.quiet else None,
+                  on_locked="wait" if args.wait_locked else "skip")
+    counts = table["status"].value_counts().to_dict() if len(table) else {}
+    n_cached = int(table["cached"].sum()) if len(table) else 0
+    print(json.dumps({"points": len(table), "status": counts, "cached": n_cached,
+                      "results": str(out / "results.csv")}, indent=2))
+    if "locked" in counts and not args.quiet:
+        print(f"evolver-wrap: {counts['locked']} point(s) were being run by another process "
+              "and were skipped; run the same command again to collect them", file=sys.stderr)
+    return 1 if counts.get("failed") or counts.get("locked") else 0
+
+
+def cmd_critical(args: argparse.Namespace) -> int:
+    """Search the critical velocity; print the result. Exit 1 if it did not converge."""
+    from .critical import CriticalSearchError, critical_velocity_search
+
+    scene = _load_scene(args)
+    out = Path(args.out) if args.out else Path("runs") / f"critical-{scene.hash()[:8]}"
+    try:
+        res = critical_velocity_search(scene, tol=args.tol, out=out, v_lo=args.v_lo,
+                                       v_hi=args.v_hi, warm_start=not args.no_warm_start,
+                                       bracket=args.bracket, workers=args.workers,
+                                       scheduler=args.scheduler,
+                                       progress=False if args.quiet else None)
+    except CriticalSearchError as exc:
+        print(f"evolver-wrap: error: {exc}", file=sys.stderr)
+        return 2
+    d = res.as_dict()
+    d["runs"] = [(t.velocity, t.t_max, t.status) for t in res.trials]
+    d.pop("trials")
+    print(json.dumps(d, indent=2))
+    return 0 if res.converged else 1
+
+
+def _common(p: argparse.ArgumentParser) -> None:
+    p.add_argument("scene", nargs="?", help="scene TOML file (default scene if omitted)")
+    p.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
+                   help="override a scene value for every run, e.g. --set numerics.t_max=3")
+    p.add_argument("--workers", type=int, default=None,
+                   help="parallel local runs (default: the cores)")
+    p.add_argument("--scheduler", metavar="tcp://HOST:PORT",
+                   help="run on this Dask distributed scheduler instead of local processes")
+    p.add_argument("--quiet", action="store_true", help="no progress bar or messages")
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add this module's subcommands to the ``evolver-wrap`` parser."""
+    s = sub.add_parser("sweep", help="run a grid of scenes (cached, resumable, parallel)")
+    _common(s)
+    s.add_argument("--grid", action="append", default=[], required=True,
+                   metavar="SECTION.KEY=START:STOP:STEP|V1,V2,...",
+                   help="a swept value (repeat for more axes); a range includes STOP when "
+                        "it lands on it")
+    s.add_argument("--out", help="sweep directory (default runs/sweep-<scene hash>)")
+    s.add_argument("--wait-locked", action="store_true",
+                   help="wait for points another process is running (default: skip them)")
+    s.set_defaults(func=cmd_sweep)
+
+    c = sub.add_parser("critical", help="search the critical driving velocity by bracketing "
+                                        "and k-section on drive.velocity")
+    _common(c)
+    c.add_argument("--tol", type=float, default=0.01,
+                   help="stop when (v_hi - v_lo) / v_hi < tol (default 0.01)")
+    c.add_argument("--v-lo", type=float, default=None, help="initial lower end (steady)")
+    c.add_argument("--v-hi", type=float, default=None, help="initial upper end (detached)")
+    c.add_argument("--bracket", type=float, default=0.05,
+                   help="initial half-width around the dry theory's V_c (default 0.05)")
+    c.add_argument("--no-warm-start", action="store_true",
+                   help="cold starts only (currently always the case: warm start is a no-op)")
+    c.add_argument("--out", help="search directory (default runs/critical-<scene hash>)")
+    c.set_defaults(func=cmd_critical)

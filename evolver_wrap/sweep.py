@@ -1,32 +1,150 @@
-"""Many runs: local worker processes around the single-run path, with a result cache.
+"""Many runs: a grid of scenes around the single-run path, with a result cache and locks.
 
-A point whose directory already holds a finished run of the same scene hash and template
-digest is not run again; a failed point is recorded with its error and does not stop the
-others.
+One function runs one point, :func:`run_point`; local worker processes
+(:class:`~concurrent.futures.ProcessPoolExecutor`) and a Dask distributed cluster are two
+ways of calling it (both through the :class:`concurrent.futures.Executor` interface), not
+two code paths.
+
+Cache rules
+-----------
+* A point whose directory holds a finished run (status static, steady, detached or t_max)
+  of the same scene hash and template digest, with its ``summary.json``, is not run again.
+* Anything else (no directory, failed, interrupted, missing summary, another scene or
+  template) is run from scratch, replacing the directory.
+* A failed point is recorded with status ``failed`` and its ``reason``; the others go on.
+* While a point runs, its worker holds an exclusive ``fcntl.flock`` on ``.<dir>.lock`` next
+  to the run directory, so two processes never write the same directory at once. A sweep
+  that meets a point locked by another process either skips it (status ``locked``, the
+  default; re-run the sweep later to collect it) or waits for the lock and then takes the
+  other process's result from the cache (``on_locked="wait"``).
+
+A sweep directory holds one run directory per point, named by a readable key and the
+scene hash (``drive.velocity=1.5,lens.area=0.205-<hash8>``), the table ``results.csv``
+(and ``results.parquet`` when pyarrow is importable), and ``sweep.json`` (the grid).
 """
 
 from __future__ import annotations
 
+import fcntl
+import itertools
+import math
 import os
-from collections.abc import Iterable
-from concurrent.futures import ProcessPoolExecutor, as_completed
+import re
+import time
+from collections.abc import Iterable, Iterator, Mapping, Sequence
+from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
+import pandas as pd
+
+from .files import atomic_write_json, atomic_write_text
 from .render import template_digest
 from .run import Run, run
-from .scene import Scene
+from .scene import Scene, SceneError, parse_override
 
 FINISHED = {"static", "steady", "detached", "t_max"}
+RESULTS_CSV = "results.csv"
+RESULTS_PARQUET = "results.parquet"
+SWEEP_FILE = "sweep.json"
+
+OnLocked = Literal["skip", "wait"]
 
 
 @dataclass(frozen=True)
 class Point:
+    """One scene and the run directory it goes to."""
+
     scene: Scene
     out: Path
+    on_locked: OnLocked = "skip"
 
 
+# ---------------------------------------------------------------------------- grids
+def parse_grid(text: str) -> tuple[str, list[Any]]:
+    """Parse one ``--grid`` argument: ``KEY=START:STOP:STEP`` or ``KEY=V1,V2,...``.
+
+    A range runs from START in steps of STEP and includes STOP when it lands on it (to
+    1e-9 of a step); values are rounded to 12 significant digits so that ``0.1:0.3:0.1``
+    gives ``[0.1, 0.2, 0.3]``. List items are TOML values (numbers, or bare strings such
+    as ``numerics.precision=d,ld``). A single value is a one-point axis. Raises
+    :class:`~evolver_wrap.scene.SceneError` naming the argument.
+    """
+    if "=" not in text:
+        raise SceneError(f"--grid {text!r}: expected SECTION.KEY=START:STOP:STEP or "
+                         "SECTION.KEY=V1,V2,...")
+    key, spec = (s.strip() for s in text.split("=", 1))
+    if key.count(".") != 1:
+        raise SceneError(f"--grid {text!r}: expected SECTION.KEY before '='")
+    if not spec:
+        raise SceneError(f"--grid {text!r}: no values after '='")
+    if ":" in spec:
+        parts = spec.split(":")
+        if len(parts) != 3:
+            raise SceneError(f"--grid {text!r}: a range is START:STOP:STEP")
+        try:
+            start, stop, step = (float(p) for p in parts)
+        except ValueError as exc:
+            raise SceneError(f"--grid {text!r}: START, STOP, STEP must be numbers") from exc
+        if not all(math.isfinite(x) for x in (start, stop, step)) or step <= 0:
+            raise SceneError(f"--grid {text!r}: STEP must be > 0 and all finite")
+        if stop < start:
+            raise SceneError(f"--grid {text!r}: STOP must be >= START")
+        n = math.floor((stop - start) / step + 1e-9)
+        if n > 100000:
+            raise SceneError(f"--grid {text!r}: {n + 1} values is too many")
+        values: list[Any] = [float(f"{start + i * step:.12g}") for i in range(n + 1)]
+    else:
+        values = [parse_override(f"{key}={item}")[1] for item in spec.split(",")]
+        if any(isinstance(v, str) and not v for v in values):
+            raise SceneError(f"--grid {text!r}: empty item in the list")
+    if len(set(map(repr, values))) != len(values):
+        raise SceneError(f"--grid {text!r}: repeated values")
+    return key, values
+
+
+def parse_grids(texts: Sequence[str]) -> dict[str, list[Any]]:
+    """Parse several ``--grid`` arguments into ``{key: values}``; a key may appear once."""
+    grid: dict[str, list[Any]] = {}
+    for text in texts:
+        key, values = parse_grid(text)
+        if key in grid:
+            raise SceneError(f"--grid {key}: given twice")
+        grid[key] = values
+    return grid
+
+
+def _format_value(value: Any) -> str:
+    text = format(value, ".12g") if isinstance(value, float) else str(value)
+    return re.sub(r"[^A-Za-z0-9._+-]", "_", text)
+
+
+def point_name(params: Mapping[str, Any], scene: Scene) -> str:
+    """Run-directory name of a point: ``key=value,...-<first 8 hex of the scene hash>``."""
+    key = ",".join(f"{k}={_format_value(v)}" for k, v in params.items())
+    return f"{key}-{scene.hash()[:8]}" if key else scene.hash()
+
+
+def grid_points(base: Scene, grid: Mapping[str, Sequence[Any]], out: str | Path,
+                on_locked: OnLocked = "skip") -> list[tuple[dict[str, Any], Point]]:
+    """Every point of the Cartesian product of ``grid`` (first key slowest), as
+    ``(params, Point)``. All scenes are built and validated before anything runs."""
+    out = Path(out)
+    keys = list(grid)
+    for k in keys:
+        if not len(grid[k]):
+            raise SceneError(f"grid {k}: no values")
+    points = []
+    for combo in itertools.product(*(grid[k] for k in keys)):
+        params = dict(zip(keys, combo, strict=True))
+        scene = base.with_overrides(params)
+        points.append((params, Point(scene, out / point_name(params, scene), on_locked)))
+    return points
+
+
+# ---------------------------------------------------------------------------- one point
 def cached(point: Point) -> dict[str, Any] | None:
     """The summary of a finished run of exactly this scene in ``point.out``, else None."""
     r = Run(point.out)
@@ -37,42 +155,231 @@ def cached(point: Point) -> dict[str, Any] | None:
     return None
 
 
+def lock_path(out: Path) -> Path:
+    """The lock file of run directory ``out``: ``.<name>.lock`` beside it (kept after use;
+    removing it could let two processes lock two different files)."""
+    out = Path(out)
+    return out.parent / f".{out.name}.lock"
+
+
+@contextmanager
+def point_lock(out: Path, wait: bool = False) -> Iterator[bool]:
+    """Hold an exclusive ``flock`` on :func:`lock_path` of ``out``.
+
+    Yields True when held; with ``wait=False`` yields False at once if another process
+    holds it. The lock is released when the block ends or the process dies.
+    """
+    path = lock_path(out)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | (0 if wait else fcntl.LOCK_NB))
+        except BlockingIOError:
+            yield False
+            return
+        try:
+            os.ftruncate(fd, 0)
+            os.write(fd, f"{os.uname().nodename} {os.getpid()}\n".encode())
+            yield True
+        finally:
+            fcntl.flock(fd, fcntl.LOCK_UN)
+    finally:
+        os.close(fd)
+
+
 def run_point(point: Point) -> dict[str, Any]:
-    """Run one point (or take it from the cache); never raises for a failed run."""
+    """Run one point (or take it from the cache); never raises for a failed run.
+
+    Returns the summary.json fields plus ``run_dir`` and ``cached``. A point locked by
+    another process is skipped (status ``locked``) or waited for, per ``point.on_locked``.
+    """
     hit = cached(point)
     if hit is not None:
         return {**hit, "run_dir": str(point.out), "cached": True}
-    try:
-        summary = run(point.scene, point.out, overwrite=True, progress=False).summary
-    except Exception as exc:  # noqa: BLE001 - a failed point is data, not a crash
-        summary = Run(point.out).summary or {"status": "failed"}
-        summary.setdefault("reason", f"{type(exc).__name__}: {exc}")
-        summary["status"] = "failed"
+    with point_lock(point.out, wait=point.on_locked == "wait") as held:
+        if not held:
+            return {"status": "locked", "reason": f"{lock_path(point.out)} is held by "
+                    "another process (skipped; run the sweep again to collect it)",
+                    "scene_hash": point.scene.hash(), "run_dir": str(point.out),
+                    "cached": False}
+        hit = cached(point)  # the lock holder may have just finished it
+        if hit is not None:
+            return {**hit, "run_dir": str(point.out), "cached": True}
+        try:
+            summary = run(point.scene, point.out, overwrite=True, progress=False).summary
+        except Exception as exc:  # noqa: BLE001 - a failed point is data, not a crash
+            summary = Run(point.out).summary or {"status": "failed",
+                                                 "scene_hash": point.scene.hash()}
+            summary.setdefault("reason", f"{type(exc).__name__}: {exc}")
+            summary["status"] = "failed"
     return {**summary, "run_dir": str(point.out), "cached": False}
 
 
-def run_points(points: Iterable[Point], workers: int | None = None,
-               progress: bool | None = None, label: str = "runs") -> list[dict[str, Any]]:
-    """Run every point on ``workers`` local processes (default: the cores); results in the
-    order of ``points``."""
-    points = list(points)
-    workers = max(1, min(workers or os.cpu_count() or 1, len(points) or 1))
-    results: list[dict[str, Any] | None] = [None] * len(points)
-    bar = None
-    if progress or (progress is None and os.isatty(2)):
-        from tqdm import tqdm
-
-        bar = tqdm(total=len(points), desc=label, unit="run")
-    if workers == 1:
-        for i, p in enumerate(points):
-            results[i] = run_point(p)
-            bar.update() if bar else None
+# ---------------------------------------------------------------------------- many points
+@contextmanager
+def _executor(workers: int, scheduler: str | None, cluster: Any) -> Iterator[Executor | None]:
+    """A concurrent.futures executor: Dask (``scheduler`` address or ``cluster`` object),
+    else local processes; None means run in this process (one worker)."""
+    if scheduler is not None or cluster is not None:
+        if scheduler is not None and cluster is not None:
+            raise ValueError("give scheduler or cluster, not both")
+        try:
+            from distributed import Client
+        except ImportError as exc:  # pragma: no cover - depends on the environment
+            raise RuntimeError("a Dask scheduler needs dask[distributed]: "
+                               "pip install 'evolver_wrap[dask]'") from exc
+        with Client(scheduler if scheduler is not None else cluster) as client:
+            # pure=False: a point is a side effect on disk, never deduplicated by Dask
+            with client.get_executor(pure=False) as pool:
+                yield pool
+    elif workers == 1:
+        yield None
     else:
         with ProcessPoolExecutor(max_workers=workers) as pool:
-            futures = {pool.submit(run_point, p): i for i, p in enumerate(points)}
-            for fut in as_completed(futures):
-                results[futures[fut]] = fut.result()
-                bar.update() if bar else None
-    if bar:
+            yield pool
+
+
+class _Progress:
+    """tqdm bar over points: done / failed / cached / locked counts and time left."""
+
+    def __init__(self, total: int, n_cached: int, show: bool, label: str):
+        self.counts = {"ok": 0, "failed": 0, "cached": n_cached, "locked": 0}
+        self.bar = None
+        if show:
+            from tqdm import tqdm
+
+            # initial=n_cached: the rate, hence the time left, counts only real runs
+            self.bar = tqdm(total=total, initial=n_cached, desc=label, unit="run",
+                            dynamic_ncols=True)
+            self._postfix()
+
+    def _postfix(self) -> None:
+        if self.bar is not None:
+            self.bar.set_postfix_str(" ".join(f"{k}={v}" for k, v in self.counts.items()))
+
+    def add(self, result: dict[str, Any]) -> None:
+        status = result.get("status")
+        key = ("cached" if result.get("cached") else "failed" if status == "failed"
+               else "locked" if status == "locked" else "ok")
+        self.counts[key] += 1
+        if self.bar is not None:
+            self.bar.update()
+            self._postfix()
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+def run_points(points: Iterable[Point], workers: int | None = None,
+               progress: bool | None = None, label: str = "runs", *,
+               scheduler: str | None = None, cluster: Any = None) -> list[dict[str, Any]]:
+    """Run every point with :func:`run_point`; results in the order of ``points``.
+
+    Local processes by default (``workers``, default the cores; 1 = in this process), or a
+    Dask distributed cluster: ``scheduler`` is its address (``tcp://host:port``) or
+    ``cluster`` a cluster object (``distributed.LocalCluster``, dask-jobqueue
+    ``SLURMCluster``, ...). Cached points are found here first and never submitted.
+    ``progress=None`` shows the bar only on a terminal.
+    """
+    points = list(points)
+    results: list[dict[str, Any] | None] = [None] * len(points)
+    todo = []
+    for i, p in enumerate(points):
+        hit = cached(p)
+        if hit is not None:
+            results[i] = {**hit, "run_dir": str(p.out), "cached": True}
+        else:
+            todo.append(i)
+    show = os.isatty(2) if progress is None else progress
+    bar = _Progress(len(points), len(points) - len(todo), show, label)
+    workers = max(1, min(workers or os.cpu_count() or 1, len(todo) or 1))
+    try:
+        with _executor(workers, scheduler, cluster) as pool:
+            if pool is None:
+                for i in todo:
+                    results[i] = run_point(points[i])
+                    bar.add(results[i])
+            else:
+                futures = {pool.submit(run_point, points[i]): i for i in todo}
+                for fut in as_completed(futures):
+                    i = futures[fut]
+                    results[i] = fut.result()
+                    bar.add(results[i])
+    finally:
         bar.close()
     return [r for r in results if r is not None]
+
+
+# ---------------------------------------------------------------------------- the table
+def _flatten(d: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for k, v in d.items():
+        if isinstance(v, Mapping):
+            out.update(_flatten(v, f"{prefix}{k}."))
+        else:
+            out[f"{prefix}{k}"] = v
+    return out
+
+
+def results_table(params: Sequence[Mapping[str, Any]],
+                  results: Sequence[Mapping[str, Any]]) -> pd.DataFrame:
+    """One row per point: the swept parameters (dotted keys), every summary.json field
+    (nested dicts flattened: ``steady_change.height``), ``cached`` and ``run_dir`` last."""
+    rows = []
+    for p, r in zip(params, results, strict=True):
+        row = dict(p)
+        flat = _flatten({k: v for k, v in r.items() if k not in ("run_dir", "cached")})
+        row.update({k: v for k, v in flat.items() if k not in p})
+        row["cached"] = bool(r.get("cached"))
+        row["run_dir"] = r.get("run_dir")
+        rows.append(row)
+    table = pd.DataFrame(rows)
+    if not table.empty:
+        tail = ["cached", "run_dir"]
+        table = table[[c for c in table.columns if c not in tail] + tail]
+    return table
+
+
+def write_table(table: pd.DataFrame, out: Path) -> list[Path]:
+    """Write ``results.csv`` (and ``results.parquet`` if pyarrow imports) atomically."""
+    written = [out / RESULTS_CSV]
+    atomic_write_text(out / RESULTS_CSV, table.to_csv(index=False))
+    try:
+        import pyarrow  # noqa: F401
+    except ImportError:
+        return written
+    tmp = out / f".{RESULTS_PARQUET}.{os.getpid()}.tmp"
+    try:
+        table.to_parquet(tmp, index=False)
+        os.replace(tmp, out / RESULTS_PARQUET)
+    finally:
+        tmp.unlink(missing_ok=True)
+    written.append(out / RESULTS_PARQUET)
+    return written
+
+
+def sweep(scene: Scene, grid: Mapping[str, Sequence[Any]], out: str | Path,
+          workers: int | None = None, scheduler: str | None = None, cluster: Any = None,
+          *, progress: bool | None = None, on_locked: OnLocked = "skip") -> pd.DataFrame:
+    """Run ``scene`` at every point of ``grid`` (``{"drive.velocity": [1, 2], ...}``).
+
+    Writes one run directory per point under ``out``, ``sweep.json`` and the results table
+    (see the module docstring for the cache and lock rules), and returns the table. Runs go
+    to local processes, or to Dask with ``scheduler``/``cluster`` (see :func:`run_points`).
+    """
+    out = Path(out)
+    pairs = grid_points(scene, grid, out, on_locked)
+    out.mkdir(parents=True, exist_ok=True)
+    atomic_write_json(out / SWEEP_FILE, {
+        "base_scene": scene.to_dict(), "base_scene_hash": scene.hash(),
+        "grid": {k: list(v) for k, v in grid.items()},
+        "points": [p.out.name for _, p in pairs],
+        "written": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+    })
+    results = run_points([p for _, p in pairs], workers=workers, progress=progress,
+                         label=out.name, scheduler=scheduler, cluster=cluster)
+    table = results_table([params for params, _ in pairs], results)
+    write_table(table, out)
+    return table

@@ -1,0 +1,112 @@
+"""Critical-velocity search: the dry lens's largest steady driving velocity from real Evolver
+runs agrees with the dry-limit theory's fold V_c; undecided and failed runs are handled.
+
+Coarse numerics (segments 0.01-0.03, dt 2e-5). Measured at these numerics for A_b = 0.205
+(theory V_c = 4.0518): steady at V_d = 3.9 (t = 3.4), 3.95 (t = 3.8) and 4.0 (t = 6.0), still
+undecided at t = 4 for 4.0 and 4.1, detached at 4.2 (t = 3.0). Near the fold the relaxation
+slows down, so the bracket used here is the narrowest that tol = 0.05 allows (+-2.4 % around
+the theory's V_c): two runs of ~4 time units, run in parallel.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+
+import pytest
+
+from evolver_wrap import theory
+from evolver_wrap.cli import main
+from evolver_wrap.critical import critical_velocity_search, warm_start_source
+from evolver_wrap.files import read_json
+from evolver_wrap.scene import DEFAULT_SCENE, Scene, SceneError
+
+CHEAP = {"numerics.segment_min": 0.01, "numerics.segment_max": 0.03, "numerics.dt": 2e-5}
+#: Velocity error of the coarse runs near the fold (theory V at the simulated steady height,
+#: minus V_d): 0.1 % at V_d = 3.9 and 3.95, 0.7 % at 4.0 (see the report in docs/sweeps.md).
+COARSE_ERROR = 0.01
+
+
+@pytest.fixture(scope="module")
+def dry_search(tmp_path_factory):
+    scene = DEFAULT_SCENE.with_overrides({**CHEAP, "numerics.t_max": 5.0, "lens.area": 0.205})
+    out = tmp_path_factory.mktemp("critical") / "A0.205"
+    res = critical_velocity_search(scene, tol=0.05, out=out, bracket=0.024, workers=2,
+                                   progress=False)
+    return scene, out, res
+
+
+def test_dry_critical_velocity_agrees_with_theory(dry_search):
+    _, _, res = dry_search
+    vc = theory.critical_velocity(0.205).velocity
+    assert res.converged, res.reason
+    assert res.rel_width < 0.05
+    assert res.theory_velocity == pytest.approx(vc)
+    # steady just below the theory's V_c, detached just above it
+    by_v = {t.velocity: t.status for t in res.trials}
+    assert by_v[res.v_lo] == "steady" and by_v[res.v_hi] == "detached"
+    assert res.v_lo < vc * (1 + COARSE_ERROR) and res.v_hi > vc * (1 - COARSE_ERROR)
+    assert abs(res.velocity / vc - 1) < res.tol + COARSE_ERROR
+
+
+def test_critical_json_records_every_run(dry_search):
+    scene, out, res = dry_search
+    doc = read_json(out / "critical.json")
+    assert doc["bracket"] == [res.v_lo, res.v_hi]
+    assert doc["result"]["velocity"] == res.velocity and doc["result"]["converged"]
+    assert doc["scene_hash"] == scene.hash() and doc["tol"] == 0.05
+    assert doc["warm_start"]["used"] is False  # documented no-op hook
+    assert len(doc["runs"]) == len(res.trials) >= 2
+    for r in doc["runs"]:
+        assert {"velocity", "t_max", "status", "run_dir"} <= set(r)
+        assert read_json(f"{r['run_dir']}/summary.json")["status"] == r["status"]
+
+
+def test_repeated_search_reuses_its_runs(dry_search, capsys):
+    scene, out, res = dry_search
+    t0 = time.monotonic()
+    rc = main(["critical", "--out", str(out), "--tol", "0.05", "--bracket", "0.024",
+               "--workers", "2", "--quiet",
+               *[a for k, v in {**CHEAP, "numerics.t_max": 5.0}.items()
+                 for a in ("--set", f"{k}={v}")]])
+    assert rc == 0 and time.monotonic() - t0 < 10
+    printed = json.loads(capsys.readouterr().out)
+    assert printed["velocity"] == res.velocity and printed["v_lo"] == res.v_lo
+    again = critical_velocity_search(scene, tol=0.05, out=out, bracket=0.024, workers=2,
+                                     warm_start=False, progress=False)
+    assert all(t.cached for t in again.trials)
+    assert (again.v_lo, again.v_hi, again.velocity) == (res.v_lo, res.v_hi, res.velocity)
+
+
+def test_undecided_runs_are_extended_once_then_reported(tmp_path):
+    # t_max far too short to decide anything: every run ends t_max
+    scene = DEFAULT_SCENE.with_overrides({**CHEAP, "numerics.t_max": 0.02})
+    res = critical_velocity_search(scene, tol=0.05, out=tmp_path, v_lo=2.0, v_hi=3.0,
+                                   max_expansions=0, workers=2, progress=False)
+    assert not res.converged and "no bracket" in res.reason
+    assert res.undecided == [2.0, 3.0]
+    tries = sorted((t.velocity, t.t_max, t.status, t.extended) for t in res.trials)
+    assert tries == [(2.0, 0.02, "t_max", False), (2.0, 0.04, "t_max", True),
+                     (3.0, 0.02, "t_max", False), (3.0, 0.04, "t_max", True)]
+    assert read_json(tmp_path / "critical.json")["result"]["undecided"] == [2.0, 3.0]
+
+
+def test_failed_run_stops_the_search_with_its_reason(tmp_path):
+    scene = DEFAULT_SCENE.with_overrides({**CHEAP, "numerics.timeout_s": 0.01})
+    res = critical_velocity_search(scene, out=tmp_path, v_lo=2.0, v_hi=3.0, workers=2,
+                                   progress=False)
+    assert not res.converged and "failed" in res.reason
+    assert res.velocity is None
+
+
+def test_refuses_bad_input(tmp_path):
+    with pytest.raises(SceneError, match="driven"):
+        critical_velocity_search(Scene(drive=None), out=tmp_path)
+    with pytest.raises(SceneError, match="tol"):
+        critical_velocity_search(DEFAULT_SCENE, tol=0.9, out=tmp_path)
+    with pytest.raises(SceneError, match="v_lo"):
+        critical_velocity_search(DEFAULT_SCENE, out=tmp_path, v_lo=3.0, v_hi=2.0)
+
+
+def test_warm_start_hook_is_a_no_op():
+    assert warm_start_source(DEFAULT_SCENE, [], 4.0) is None
