@@ -1,0 +1,101 @@
+"""The wet lens: Plateau borders at every vertex (paper, "Numerical Method").
+
+Coarse numerics (segments 0.01-0.03, dt 2e-5) keep these runs to seconds; the rules checked
+(area budget, corner angles) are exact properties of the discrete scheme at any resolution.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from evolver_wrap.analysis import corner_angles
+from evolver_wrap.dump import parse_dump
+from evolver_wrap.geometry import BULK_BORDER_COEFF, WALL_BORDER_COEFF
+from evolver_wrap.render import render
+from evolver_wrap.run import run
+from evolver_wrap.scene import DEFAULT_SCENE, Scene
+
+COARSE = {"numerics.segment_min": 0.01, "numerics.segment_max": 0.03, "numerics.dt": 2e-5}
+WET = {"plateau_borders.area_ratio": 0.01, "plateau_borders.contact_angle": 0.18}
+
+
+@pytest.fixture(scope="module")
+def wet_run(tmp_path_factory):
+    scene = DEFAULT_SCENE.with_overrides({**COARSE, **WET, "numerics.t_max": 0.3,
+                                          "numerics.dump_interval": 0.05})
+    return run(scene, tmp_path_factory.mktemp("wet") / "run", progress=False)
+
+
+@pytest.fixture(scope="module")
+def static_wet(tmp_path_factory):
+    out = {}
+    for ratio in (0.005, 0.01, 0.02):
+        scene = Scene(drive=None).with_overrides({"plateau_borders.area_ratio": ratio})
+        out[ratio] = run(scene, tmp_path_factory.mktemp("static") / f"r{ratio}", progress=False)
+    return out
+
+
+def test_wet_scene_renders_border_blocks_only_when_wet():
+    wet = render(DEFAULT_SCENE.with_overrides(WET))
+    assert "wall_contact_angle" in wet.script and "Plateau border" in wet.datafile
+    dry = render(DEFAULT_SCENE)
+    assert "wall_contact_angle" not in dry.script
+    # area_ratio 0 is the dry foam, rendered exactly as a scene without the section
+    zero = DEFAULT_SCENE.with_overrides({"plateau_borders.area_ratio": 0.0})
+    assert render(zero).script == dry.script
+
+
+def test_static_borders_keep_their_areas_and_raise_the_lens(static_wet):
+    heights = []
+    for ratio, r in static_wet.items():
+        s = r.summary
+        assert s["status"] == "static"
+        a_bulk = ratio * 0.205
+        radius = math.sqrt(a_bulk / BULK_BORDER_COEFF)
+        areas = s["border_areas"]
+        assert areas["bulk"] == pytest.approx(a_bulk, rel=1e-9)
+        for name in ("spanning_wall", "upstream_wall", "downstream_wall"):
+            assert areas[name] == pytest.approx(WALL_BORDER_COEFF * radius**2, rel=1e-9)
+        assert abs(s["drive_pressure"]) < 1e-4  # straight spanning film at rest
+        assert abs(s["phi"]) < 1e-3
+        heights.append(s["height"])
+    # paper: the centre of the bulk border is higher than in the dry case, more so with
+    # more liquid (dry static height 0.50033)
+    assert 0.50033 < heights[0] < heights[1] < heights[2]
+
+
+def test_every_region_keeps_its_area(wet_run):
+    s = wet_run.summary
+    assert s["status"] == "t_max", s
+    ts = wet_run.timeseries
+    assert abs(s["lens_area_drift"]) < 1e-3
+    assert s["border_area_drift"] < 1e-3
+    for col in [c for c in ts.columns if c.startswith("border_area_")] + ["lens_area"]:
+        dev = np.abs(ts[col].to_numpy() / ts[col].iloc[0] - 1)
+        # no drift, and no lasting error: a corner that jumps after a remesh sweeps area
+        # that the next step's pressure solve gives back, so single samples may be off by
+        # one step's sweep
+        assert np.percentile(dev, 95) < 1e-3, col
+        assert dev.max() < 1e-2, col
+    assert abs(s["drive_rate_error"]) < 2e-3
+    assert s["area_ratio"] == 0.01 and s["contact_angle"] == 0.18
+
+
+def test_corner_angles_follow_their_rules_throughout(wet_run):
+    theta = 0.18
+    dumps = [p for t, p in wet_run.dumps() if t > 0]  # t=0 is the minimiser's shape
+    assert len(dumps) >= 5
+    for p in dumps:
+        ang = corner_angles(parse_dump(p), contact_angle=theta)
+        assert len(ang) == 12  # 3 bulk corners, 3 apexes, 6 wall corners
+        assert ang["error"].abs().max() < 0.01, ang
+
+
+def test_driven_wet_lens_moves_and_deforms(wet_run):
+    ts = wet_run.timeseries
+    assert ts["height"].iloc[-1] < ts["height"].iloc[0]
+    assert ts["phi"].iloc[-1] > 0.1
+    assert (ts["drive_pressure"].iloc[10:] > 0).all()
