@@ -1,0 +1,206 @@
+"""The paper's figures, each from one call: runs (cached), a CSV of what is drawn, a PNG.
+
+``reproduce(["fig3"], out)`` writes ``out/fig3/fig3.png`` and ``out/fig3/fig3.csv``; the runs
+live under ``out/runs/`` and are shared between figures (same scene = same run). ``quick``
+uses coarse numerics and short runs: a smoke check, not the paper's accuracy.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import pandas as pd  # noqa: E402
+
+from .dump import film_polylines  # noqa: E402
+from .files import atomic_write_text  # noqa: E402
+from .run import Run  # noqa: E402
+from .scene import DEFAULT_SCENE, Scene  # noqa: E402
+from .sweep import Point, run_points  # noqa: E402
+
+#: The paper's standard wet case: A_b 0.205, A_PB/A_b 0.01, theta 0.18, V_d 2.
+WET = {"plateau_borders.area_ratio": 0.01, "plateau_borders.contact_angle": 0.18}
+STANDARD_WET = DEFAULT_SCENE.with_overrides(WET)
+QUICK = {"numerics.segment_min": 0.01, "numerics.segment_max": 0.03, "numerics.dt": 2e-5,
+         "numerics.t_max": 0.3, "numerics.dump_interval": 0.1}
+#: Time-series figures run this long at most (the paper's Figs. 4-6 show the approach).
+SERIES_T_MAX = 2.5
+
+
+def _scene(overrides: dict[str, Any], quick: bool, t_max: float | None = None) -> Scene:
+    o = dict(overrides)
+    if t_max is not None:
+        o["numerics.t_max"] = t_max
+    if quick:
+        o.update(QUICK)
+    base = DEFAULT_SCENE
+    if o.get("plateau_borders.area_ratio", 0) == 0:
+        o = {k: v for k, v in o.items() if not k.startswith("plateau_borders.")}
+    return base.with_overrides(o)
+
+
+def _label(o: dict[str, Any]) -> str:
+    return ",".join(f"{k.split('.')[-1]}={v:g}" for k, v in sorted(o.items()))
+
+
+def _run_cases(cases: dict[str, dict[str, Any]], out: Path, quick: bool, workers: int | None,
+               t_max: float | None) -> dict[str, Run]:
+    points = {name: Point(_scene(o, quick, t_max), out / "runs" / (_label(o) or "dry")
+                          if not quick else out / "runs-quick" / (_label(o) or "dry"))
+              for name, o in cases.items()}
+    results = run_points(list(points.values()), workers=workers, label="runs")
+    runs = {}
+    for (name, p), res in zip(points.items(), results, strict=True):
+        if res.get("status") == "failed":
+            raise RuntimeError(f"{name}: run failed ({res.get('reason')}); see {p.out}")
+        runs[name] = Run(p.out)
+    return runs
+
+
+def _series_figure(runs: dict[str, Run], path: Path, title: str,
+                   height_of: Callable[[Run, pd.DataFrame], pd.Series] | None = None,
+                   height_label: str = "lens height h") -> pd.DataFrame:
+    rows = []
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4))
+    for i, (name, r) in enumerate(runs.items()):
+        ts = r.timeseries
+        h = height_of(r, ts) if height_of else ts["height"]
+        axes[0].plot(ts["t"], h, color=f"C{i}", label=name, lw=1.2)
+        axes[1].plot(ts["t"], ts["phi"], color=f"C{i}", label=name, lw=1.2)
+        rows.append(pd.DataFrame({"case": name, "t": ts["t"], "height": ts["height"],
+                                  "height_plotted": h, "phi": ts["phi"],
+                                  "drive_pressure": ts["drive_pressure"]}))
+    axes[0].set_ylabel(height_label)
+    axes[1].set_ylabel("rotation angle phi (rad)")
+    for ax, tag in zip(axes, "ab", strict=True):
+        ax.set_xlabel("t")
+        ax.set_title(f"({tag})", loc="left")
+        ax.grid(alpha=0.3)
+    axes[1].legend(fontsize=8)
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+    return pd.concat(rows, ignore_index=True)
+
+
+def fig3(out: Path, quick: bool = False, workers: int | None = None) -> list[Path]:
+    """Initial and steady shapes, dry (black) against wet (blue), A_b 0.205, V_d 2."""
+    runs = _run_cases({"dry": {}, "wet": WET}, out, quick, workers, None)
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.5))
+    rows = []
+    for ax, which, tag in zip(axes, ("initial", "final"), "ab", strict=True):
+        for name, color in (("dry", "k"), ("wet", "C0")):
+            r = runs[name]
+            dumps = r.dumps()
+            t, p = dumps[0] if which == "initial" else dumps[-1]
+            d = r.geometry(t)
+            v = d.vertices
+            x_ref = float(v.loc[v["vkind"] == 1, "x"].mean())
+            for film, pts in film_polylines(d).items():
+                ax.plot(pts[:, 0] - x_ref, pts[:, 1], color=color, lw=1.1,
+                        label=name if film == 1 else None)
+                rows.append(pd.DataFrame({"case": name, "shape": which, "t": t, "curve": film,
+                                          "x": pts[:, 0] - x_ref, "y": pts[:, 1]}))
+        ax.axhline(0, color="0.4", lw=3)
+        ax.axhline(1, color="0.4", lw=3)
+        ax.set_aspect("equal")
+        ax.set_xlim(-0.7, 0.7)
+        ax.set_title(f"({tag}) {'initial shape' if which == 'initial' else 'steady state'}",
+                     loc="left")
+        ax.legend(fontsize=8)
+    fig.suptitle("Lens A_b = 0.205; wet: A_PB/A_b = 0.01, theta = 0.18; V_d = 2 "
+                 "(x relative to the junction)")
+    fig.tight_layout()
+    return _save(out, "fig3", fig, pd.concat(rows, ignore_index=True))
+
+
+def fig4(out: Path, quick: bool = False, workers: int | None = None) -> list[Path]:
+    """Height and rotation angle against time for A_PB/A_b 0.005, 0.01, 0.02 and dry."""
+    cases = {"dry": {}}
+    for ratio in (0.005, 0.01, 0.02):
+        cases[f"A_PB/A_b = {ratio:g}"] = {"plateau_borders.area_ratio": ratio,
+                                         "plateau_borders.contact_angle": 0.18}
+    runs = _run_cases(cases, out, quick, workers, SERIES_T_MAX)
+    return _series(out, "fig4", runs, "A_b = 0.205, theta = 0.18, V_d = 2")
+
+
+def fig5(out: Path, quick: bool = False, workers: int | None = None) -> list[Path]:
+    """Effect of the contact angle (0.11-0.43), A_PB/A_b 0.01, V_d 2."""
+    cases = {f"theta = {th:g}": {"plateau_borders.area_ratio": 0.01,
+                                 "plateau_borders.contact_angle": th}
+             for th in (0.11, 0.18, 0.27, 0.35, 0.43)}
+    runs = _run_cases(cases, out, quick, workers, SERIES_T_MAX)
+    return _series(out, "fig5", runs, "A_b = 0.205, A_PB/A_b = 0.01, V_d = 2")
+
+
+def fig6(out: Path, quick: bool = False, workers: int | None = None) -> list[Path]:
+    """Effect of lens size, A_PB/A_b 0.02, theta 0.18, V_d 2; height relative to size."""
+    cases = {f"A_b = {a:g}": {"lens.area": a, "plateau_borders.area_ratio": 0.02,
+                              "plateau_borders.contact_angle": 0.18}
+             for a in (0.074, 0.131, 0.205, 0.295)}
+    runs = _run_cases(cases, out, quick, workers, SERIES_T_MAX)
+    return _series(out, "fig6", runs, "A_PB/A_b = 0.02, theta = 0.18, V_d = 2",
+                   height_of=lambda r, ts: ts["height"] / math.sqrt(r.scene.lens.area),
+                   height_label="relative height h / sqrt(A_b)")
+
+
+def fig2(out: Path, quick: bool = False, workers: int | None = None) -> list[Path]:
+    """Dry steady states against the dry-limit theory (see :mod:`evolver_wrap.validate`)."""
+    from .validate import validate
+
+    d = out / "fig2"
+    validate(out=d, quick=quick, workers=workers, n_velocities=4 if quick else 8)
+    return [d / "fig2.png", d / "validation.csv"]
+
+
+def _series(out: Path, name: str, runs: dict[str, Run], title: str, **kw: Any) -> list[Path]:
+    d = out / name
+    d.mkdir(parents=True, exist_ok=True)
+    table = _series_figure(runs, d / f"{name}.png", title, **kw)
+    atomic_write_text(d / f"{name}.csv", table.to_csv(index=False))
+    return [d / f"{name}.png", d / f"{name}.csv"]
+
+
+def _save(out: Path, name: str, fig: plt.Figure, table: pd.DataFrame) -> list[Path]:
+    d = out / name
+    d.mkdir(parents=True, exist_ok=True)
+    fig.savefig(d / f"{name}.png", dpi=130)
+    plt.close(fig)
+    atomic_write_text(d / f"{name}.csv", table.to_csv(index=False))
+    return [d / f"{name}.png", d / f"{name}.csv"]
+
+
+FIGURES: dict[str, Callable[..., list[Path]]] = {
+    "fig2": fig2, "fig3": fig3, "fig4": fig4, "fig5": fig5, "fig6": fig6,
+}
+
+
+def reproduce(names: Sequence[str], out: str | Path = "runs/paper", quick: bool = False,
+              workers: int | None = None) -> list[Path]:
+    """Reproduce the named figures (``all`` for every one); returns the files written."""
+    out = Path(out)
+    if "all" in names:
+        names = list(FIGURES)
+    unknown = [n for n in names if n not in FIGURES]
+    if unknown:
+        raise ValueError(f"unknown figure(s) {unknown}; allowed: {sorted(FIGURES)} or all")
+    written: list[Path] = []
+    for n in names:
+        written += FIGURES[n](out, quick=quick, workers=workers)
+    return written
+
+
+def steady_values(runs: dict[str, Run]) -> pd.DataFrame:
+    """Summary values of a set of runs, one row each (for tables in REPRODUCTION.md)."""
+    keys = ["status", "t_end", "height", "phi", "drive_pressure", "border_area_drift"]
+    return pd.DataFrame({n: {k: r.summary.get(k) for k in keys} for n, r in runs.items()}).T
+
+
+__all__ = ["FIGURES", "STANDARD_WET", "reproduce", "steady_values"]
