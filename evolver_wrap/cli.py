@@ -78,6 +78,14 @@ def cmd_validate(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_reproduce(args: argparse.Namespace) -> int:
+    from .reproduce import reproduce
+
+    for p in reproduce(args.figures, out=args.out, quick=args.quick, workers=args.workers):
+        print(f"wrote {p}")
+    return 0
+
+
 def _say(args: argparse.Namespace, msg: str) -> None:
     if not getattr(args, "quiet", False):
         print(msg, file=sys.stderr)
@@ -126,6 +134,15 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("--quick", action="store_true", help="coarse and short: a smoke check")
     v.set_defaults(func=cmd_validate)
 
+    rp = sub.add_parser("reproduce", help="the paper's figures (PNG + CSV per figure)")
+    rp.add_argument("figures", nargs="+", metavar="FIG",
+                    help="fig2 ... fig6, or all")
+    rp.add_argument("--out", default="runs/paper", help="output directory")
+    rp.add_argument("--quick", action="store_true",
+                    help="coarse numerics and short runs (a smoke check)")
+    rp.add_argument("--workers", type=int, default=None, help="parallel runs (default: cores)")
+    rp.set_defaults(func=cmd_reproduce)
+
     # sweeps, critical-velocity search and the paper's figures live in their own module
     from .cli_sweep import register as register_sweep_commands
 
@@ -137,7 +154,7 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
-    except (SceneError, EvolverError, RunDirectoryError, FileNotFoundError) as exc:
+    except (SceneError, EvolverError, RunDirectoryError, FileNotFoundError, ValueError) as exc:
         print(f"evolver-wrap: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
