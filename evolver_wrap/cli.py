@@ -50,6 +50,16 @@ def cmd_plot(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_resume(args: argparse.Namespace) -> int:
+    from .run import resume
+
+    r = resume(args.run_dir, t_max=args.t_max, command=sys.argv)
+    print(json.dumps({k: r.summary.get(k) for k in ("status", "height", "phi",
+                                                      "drive_pressure", "t_end", "steps")},
+                     indent=2))
+    return 0 if r.summary.get("status") != "failed" else 1
+
+
 def cmd_theory(args: argparse.Namespace) -> int:
     from . import theory
 
@@ -115,6 +125,13 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("--times", type=float, nargs="+", help="times of the shapes to draw "
                     "(nearest dumps; default initial and final)")
     pl.set_defaults(func=cmd_plot)
+
+    rs = sub.add_parser("resume", help="continue a killed, timed-out or interrupted run "
+                                       "from its last dump")
+    rs.add_argument("run_dir")
+    rs.add_argument("--t-max", type=float, default=None,
+                    help="new end time (also continues a finished run)")
+    rs.set_defaults(func=cmd_resume)
 
     t = sub.add_parser("theory", help="dry-limit steady travelling lens (no Evolver)")
     t.add_argument("--area", type=float, default=0.205, help="lens area A_b")

@@ -92,7 +92,7 @@ def command_line(binary: Path, script: str, datafile: str) -> list[str]:
 
 def launch(binary: Path, datafile: str, script: str, cwd: Path, log_path: Path,
            timeout_s: float, on_line: Callable[[str], None] | None = None,
-           on_start: Callable[[int], None] | None = None) -> LaunchResult:
+           on_start: Callable[[int], None] | None = None, append: bool = False) -> LaunchResult:
     """Run Evolver in ``cwd`` with stdin closed, streaming every output line to ``log_path``
     and ``on_line``. Raises an :class:`EvolverError` subclass on any failure."""
     cmd = command_line(binary, script, datafile)
@@ -113,7 +113,7 @@ def launch(binary: Path, datafile: str, script: str, cwd: Path, log_path: Path,
 
     def pump() -> None:
         assert proc.stdout is not None
-        with open(log_path, "w") as log:
+        with open(log_path, "a" if append else "w") as log:
             for line in proc.stdout:
                 log.write(line)
                 log.flush()

@@ -25,6 +25,7 @@ TEMPLATE_DIRS = [ROOT / "templates", ROOT / "fe_scripts"]
 
 DATAFILE = "lens.fe"
 SCRIPT = "run.cmd"
+RESUME_SCRIPT = "resume.cmd"
 
 #: Per-vertex work attributes of the dynamics (reals), declared in the datafile.
 DYNAMIC_VERTEX_REALS = ["fx", "fy", "cx", "cy", "lsum", "nx", "ny", "ww", "kn", "ddx", "ddy"]
@@ -141,3 +142,10 @@ def template_digest() -> str:
             h.update(p.relative_to(ROOT).as_posix().encode())
             h.update(p.read_bytes())
     return h.hexdigest()[:16]
+
+
+def render_resume(scene: Scene, dump: Path, t_dump: float, columns: list[str]) -> str:
+    """The script that continues a run from one of its dumps (see run.resume)."""
+    return environment().get_template("resume.cmd.j2").render(
+        version=__version__, dump=dump.as_posix(), t_dump=t_dump, t_max=scene.numerics.t_max,
+        columns=columns, binary_hint=f"evolver-nox-{scene.numerics.precision}")

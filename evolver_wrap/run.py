@@ -35,7 +35,7 @@ from .analysis import summarise
 from .dump import Dump, parse_dump
 from .evolver import EvolverError, find_binary, launch, version_banner
 from .files import atomic_write_json, atomic_write_text, read_json
-from .render import DATAFILE, SCRIPT, render, template_digest
+from .render import DATAFILE, RESUME_SCRIPT, SCRIPT, render, render_resume, template_digest
 from .scene import Scene
 
 SCENE_FILE = "scene.toml"
@@ -146,10 +146,14 @@ def _now() -> str:
 class _Stream:
     """Consumes Evolver's output lines: time-series rows to CSV, status, dumps, progress."""
 
-    def __init__(self, path: Path, t_max: float, progress: Callable[[float], None] | None):
-        self.csv_file = open(path, "w", newline="")  # noqa: SIM115 - closed in close()
-        self.writer = csv.writer(self.csv_file)
+    def __init__(self, path: Path, t_max: float, progress: Callable[[float], None] | None,
+                 append: bool = False):
         self.columns: list[str] | None = None
+        if append and path.exists() and path.stat().st_size > 0:
+            with open(path) as fh:
+                self.columns = fh.readline().strip().split(",")
+        self.csv_file = open(path, "a" if append else "w", newline="")  # noqa: SIM115
+        self.writer = csv.writer(self.csv_file)
         self.status = "failed"
         self.reason = "no STATUS line from Evolver"
         self.steps = 0
@@ -244,18 +248,25 @@ def run(scene: Scene, out: str | Path, *, overwrite: bool = False, progress: boo
     }
     atomic_write_json(out / MANIFEST_FILE, manifest)
 
+    return _execute(out, scene, manifest, binary, DATAFILE, SCRIPT, progress)
+
+
+def _execute(out: Path, scene: Scene, manifest: dict[str, Any], binary: Path, datafile: str,
+             script: str, progress: bool | None, *, append: bool = False,
+             wall_before: float = 0.0, cpu_before: float = 0.0) -> Run:
+    """Launch Evolver on rendered files in ``out``, stream, summarise, record the status."""
     t_total = scene.numerics.t_max if scene.dynamic else 0.0
     show = sys.stderr.isatty() if progress is None else progress
     update, close_bar = (_tqdm_progress(t_total, out.name) if show and scene.dynamic
                          else (None, lambda: None))
-    stream = _Stream(out / TIMESERIES_FILE, t_total, update)
+    stream = _Stream(out / TIMESERIES_FILE, t_total, update, append=append)
     wall = cpu = float("nan")
     error: BaseException | None = None
     try:
-        result = launch(binary, DATAFILE, SCRIPT, out, out / LOG_FILE,
+        result = launch(binary, datafile, script, out, out / LOG_FILE,
                         scene.numerics.timeout_s, on_line=stream,
-                        on_start=lambda pid: _record_pid(out, manifest, pid))
-        wall, cpu = result.wall_s, result.cpu_s
+                        on_start=lambda pid: _record_pid(out, manifest, pid), append=append)
+        wall, cpu = result.wall_s + wall_before, result.cpu_s + cpu_before
     except KeyboardInterrupt as exc:
         error = exc
         stream.status, stream.reason = "interrupted", "KeyboardInterrupt"
@@ -274,6 +285,53 @@ def run(scene: Scene, out: str | Path, *, overwrite: bool = False, progress: boo
     if error is not None:
         raise error
     return Run(out)
+
+
+def resume(run_dir: str | Path, *, t_max: float | None = None, progress: bool | None = None,
+           command: list[str] | None = None) -> Run:
+    """Continue a dynamic run from its last periodic dump (after a kill, a timeout, an
+    interruption, or with a larger ``t_max``). The dump carries the whole state of the
+    Evolver script, so the result is that of an uninterrupted run. Time-series rows after
+    the dump are dropped and written again."""
+    r = Run(Path(run_dir))
+    if not (r.path / MANIFEST_FILE).exists():
+        raise RunDirectoryError(f"{r.path} is not a run directory (no manifest.json)")
+    scene = r.scene
+    if not scene.dynamic:
+        raise RunDirectoryError(f"{r.path} is a static run: nothing to resume")
+    status = r.status
+    if status == "running":
+        raise RunDirectoryError(f"{r.path} belongs to a run that is still going")
+    if status in ("steady", "detached") and t_max is None:
+        raise RunDirectoryError(f"{r.path} finished ({status}); nothing to resume")
+    if t_max is not None:
+        scene = scene.with_overrides({"numerics.t_max": t_max})
+        atomic_write_text(r.path / SCENE_FILE, scene.to_toml())
+    dumps = [(t, p) for t, p in r.dumps() if not p.name.startswith("final")]
+    if not dumps:
+        raise RunDirectoryError(f"{r.path}: no dump to resume from (the run died before its "
+                                "first one); run it again instead")
+    t_dump, dump = dumps[-1]
+    binary = find_binary(scene.numerics.precision)
+    ts_path = r.path / TIMESERIES_FILE
+    ts = read_timeseries(ts_path)
+    if not ts.empty:
+        atomic_write_text(ts_path, ts[ts["t"] <= t_dump + 1e-12].to_csv(index=False))
+    for p in (r.path / DUMP_DIR).glob("final_*.dmp"):
+        p.unlink()
+    (r.path / RESUME_SCRIPT).write_text(render_resume(scene, dump.relative_to(r.path),
+                                                      t_dump, list(ts.columns)))
+    manifest = r.manifest
+    prev = r.summary
+    manifest.setdefault("resumes", []).append(
+        {"from_dump": str(dump.relative_to(r.path)), "t": t_dump, "previous_status": status,
+         "start": _now(), "command_line": command if command is not None else sys.argv})
+    manifest.update({"status": "running", "wrapper_pid": os.getpid(),
+                     "host": os.uname().nodename, "end": None})
+    atomic_write_json(r.path / MANIFEST_FILE, manifest)
+    return _execute(r.path, scene, manifest, binary, str(dump.relative_to(r.path)),
+                    RESUME_SCRIPT, progress, append=True,
+                    wall_before=prev.get("wall_s") or 0.0, cpu_before=prev.get("cpu_s") or 0.0)
 
 
 def _record_pid(out: Path, manifest: dict[str, Any], pid: int) -> None:
