@@ -61,8 +61,13 @@ def plot_shapes(run: Run, path: Path | None = None, times: Sequence[float] | Non
     ax.set_ylim(-0.05 * width, 1.05 * width)
     ax.set_xlabel("x - x_junction" if centre else "x")
     ax.set_ylabel("y")
-    ax.set_title(f"Lens A_b = {run.scene.lens.area:g}"
-                 + (f", V_d = {run.scene.drive.velocity:g}" if run.scene.drive else " (static)"))
+    sc = run.scene
+    title = f"Lens A_b = {sc.lens.area:g}"
+    if sc.wet:
+        title += (f", A_PB/A_b = {sc.plateau_borders.area_ratio:g}, "
+                  f"theta = {sc.plateau_borders.contact_angle:g}")
+    title += f", V_d = {sc.drive.velocity:g}" if sc.drive else " (static)"
+    ax.set_title(title)
     ax.legend(loc="upper right", fontsize=8)
     path = path or run.path / "shapes.png"
     fig.tight_layout()
