@@ -38,6 +38,10 @@ class SceneError(ValueError):
 
 
 PRECISIONS = ("d", "ld", "q")
+#: Explicit stability limit of the film step: dt <= STABILITY_COEFF * segment_min**2
+#: (diffusion-like: l^2 / (2 gamma) for film tension 1; measured: 0.4 and 0.6 stable,
+#: 0.8 zig-zags).
+STABILITY_COEFF = 0.5
 
 
 @dataclass(frozen=True)
@@ -247,6 +251,10 @@ class Scene:
             raise SceneError(
                 f"numerics.precision = {n.precision!r}: allowed values are {list(PRECISIONS)}"
             )
+        limit = STABILITY_COEFF * n.segment_min**2
+        _check("numerics.dt", n.dt, n.dt <= limit,
+               f"<= the explicit stability limit {STABILITY_COEFF:g} * segment_min^2 = "
+               f"{limit:.3g} (a larger step makes the mesh zig-zag)")
         _check("numerics.t_max", n.t_max, n.t_max > 0, "> 0")
         _check("numerics.steady_tol", n.steady_tol, 0 < n.steady_tol < 1, "in (0, 1)")
         _check("numerics.steady_window", n.steady_window, n.steady_window >= n.dt,

@@ -1,0 +1,31 @@
+"""A time step above the explicit stability limit is refused before running; if one gets
+to Evolver anyway, the running script ends the run 'failed' instead of returning garbage."""
+
+from __future__ import annotations
+
+import pytest
+
+from evolver_wrap.evolver import find_binary, launch
+from evolver_wrap.render import DATAFILE, SCRIPT, render
+from evolver_wrap.scene import DEFAULT_SCENE, Numerics, Scene, SceneError
+
+
+def test_step_above_stability_limit_is_refused_with_the_limit():
+    with pytest.raises(SceneError, match=r"numerics\.dt.*stability limit.*1\.25e-05"):
+        DEFAULT_SCENE.with_overrides({"numerics.dt": 2e-5})
+    # the paper's protocol sits inside the limit
+    DEFAULT_SCENE.with_overrides({"numerics.dt": 1e-5}).validate()
+
+
+def test_running_script_detects_the_zig_zag(tmp_path):
+    # dt = 1.2 segment_min^2: built without validation, rendered and launched directly
+    scene = Scene(numerics=Numerics(segment_min=0.01, segment_max=0.03, dt=1.2e-4, t_max=0.4))
+    with pytest.raises(SceneError):
+        scene.validate()
+    render(scene).write(tmp_path)
+    (tmp_path / "dumps").mkdir()
+    lines: list[str] = []
+    launch(find_binary("d"), DATAFILE, SCRIPT, tmp_path, tmp_path / "log", 300,
+           on_line=lines.append)
+    status = [ln for ln in lines if ln.startswith("STATUS ")]
+    assert status == ["STATUS failed mesh_oscillation"], status
