@@ -177,8 +177,83 @@ def _save(out: Path, name: str, fig: plt.Figure, table: pd.DataFrame) -> list[Pa
     return [d / f"{name}.png", d / f"{name}.csv"]
 
 
+AREAS = (0.074, 0.131, 0.205, 0.295)
+
+
+def fig7(out: Path, quick: bool = False, workers: int | None = None) -> list[Path]:
+    """Steady height and rotation angle against V_d for four lens sizes (A_PB/A_b 0.01,
+    theta 0.18); runs that detach are marked, not drawn as steady states."""
+    from .sweep import sweep
+
+    d = out / "fig7"
+    areas = AREAS[1:3] if quick else AREAS
+    velocities = [1.0, 2.0] if quick else [0.5, 1.0, 1.5, 2.0, 2.5, 3.0]
+    extra = {**QUICK, "numerics.t_max": 1.0} if quick else {"numerics.t_max": 6.0}
+    base = DEFAULT_SCENE.with_overrides({**WET, **extra})
+    table = sweep(base, {"lens.area": list(areas), "drive.velocity": velocities},
+                  d / ("sweep-quick" if quick else "sweep"), workers=workers)
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4))
+    for i, (area, g) in enumerate(table.groupby("lens.area")):
+        g = g.sort_values("drive.velocity")
+        ok = g[g["status"] == "steady"]
+        for ax, col in zip(axes, ("height", "phi"), strict=True):
+            ax.plot(ok["drive.velocity"], ok[col], "o-", color=f"C{i}", label=f"A_b={area:g}")
+            det = g[g["status"] == "detached"]
+            ax.plot(det["drive.velocity"], [ax.get_ylim()[0]] * len(det), "x", color=f"C{i}")
+    axes[0].set_ylabel("steady lens height h")
+    axes[1].set_ylabel("steady rotation angle phi (rad)")
+    for ax, tag in zip(axes, "ab", strict=True):
+        ax.set_xlabel("driving velocity V_d")
+        ax.set_title(f"({tag})", loc="left")
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=8)
+    fig.suptitle("Steady states, A_PB/A_b = 0.01, theta = 0.18 (x: detached)")
+    fig.tight_layout()
+    return _save(out, "fig7", fig, table)
+
+
+def fig8(out: Path, quick: bool = False, workers: int | None = None) -> list[Path]:
+    """Critical driving velocity against lens size, dry and A_PB/A_b 0.005, 0.01, 0.02."""
+    from .critical import critical_velocity_search
+
+    d = out / "fig8"
+    areas = AREAS[1:3] if quick else AREAS
+    ratios = (0.0, 0.01) if quick else (0.0, 0.005, 0.01, 0.02)
+    tol = 0.1 if quick else 0.02
+    extra = {**QUICK, "numerics.t_max": 1.0} if quick else {"numerics.t_max": 6.0}
+    rows = []
+    for ratio in ratios:
+        for area in areas:
+            o = {**extra, "lens.area": area}
+            if ratio > 0:
+                o.update({"plateau_borders.area_ratio": ratio,
+                          "plateau_borders.contact_angle": 0.18})
+            scene = DEFAULT_SCENE.with_overrides(o)
+            res = critical_velocity_search(scene, tol=tol, workers=workers,
+                                           out=d / ("runs-quick" if quick else "runs")
+                                           / f"ratio{ratio:g}_A{area:g}", progress=False)
+            rows.append({"area_ratio": ratio, "area": area, "critical_velocity": res.velocity,
+                         "v_lo": res.v_lo, "v_hi": res.v_hi, "converged": res.converged,
+                         "theory_dry": res.theory_velocity})
+    table = pd.DataFrame(rows)
+    fig, ax = plt.subplots(figsize=(6, 4.2))
+    for i, (ratio, g) in enumerate(table.groupby("area_ratio")):
+        ax.errorbar(g["area"], g["critical_velocity"],
+                    yerr=[g["critical_velocity"] - g["v_lo"], g["v_hi"] - g["critical_velocity"]],
+                    fmt="o-", color=f"C{i}", label="dry" if ratio == 0 else f"A_PB/A_b={ratio:g}")
+    dry = table[table["area_ratio"] == 0]
+    ax.plot(dry["area"], dry["theory_dry"], "k--", lw=0.8, label="dry theory")
+    ax.set_xlabel("lens area A_b")
+    ax.set_ylabel("critical driving velocity V_d^max")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    return _save(out, "fig8", fig, table)
+
+
 FIGURES: dict[str, Callable[..., list[Path]]] = {
-    "fig2": fig2, "fig3": fig3, "fig4": fig4, "fig5": fig5, "fig6": fig6,
+    "fig2": fig2, "fig3": fig3, "fig4": fig4, "fig5": fig5, "fig6": fig6, "fig7": fig7,
+    "fig8": fig8,
 }
 
 
