@@ -20,9 +20,12 @@ until ``(v_hi - v_lo) / v_hi < tol``. The result is the bracket's midpoint. Runs
 repeated search reuses every run it already has.
 
 Warm start: the request was to start each run from the nearest steady state already found
-when that is faster. The Evolver side has no restart-from-dump yet, so ``warm_start`` is a
-documented no-op hook (:func:`warm_start_source`): every run is a cold start from the
-static lens and the result cannot depend on it. critical.json records this.
+when that is faster. :func:`evolver_wrap.run.resume` continues the *same* run from its last
+dump, but nothing starts a run at one velocity from another run's state yet, so
+``warm_start`` is a documented no-op hook (:func:`warm_start_source`): every run is a cold
+start from the static lens and the result cannot depend on it. critical.json records this.
+The t_max extension is a cold start too (a resumed directory keeps its old scene hash in
+manifest.json, so the sweep cache could not recognise it).
 """
 
 from __future__ import annotations
@@ -245,6 +248,7 @@ def critical_velocity_search(scene: Scene, tol: float = 0.01,
         _write(out, meta, res)
         return res
 
+    _write(out, meta, _partial(s, tol, vc, lo, hi))
     # -- bracket: confirm steady at lo and detached at hi, widening geometrically
     step = bracket
     for _ in range(max_expansions + 1):

@@ -296,6 +296,8 @@ def run_points(points: Iterable[Point], workers: int | None = None,
     bar = _Progress(len(points), len(points) - len(todo), show, label)
     workers = max(1, min(workers or os.cpu_count() or 1, len(todo) or 1))
     try:
+        if not todo:  # all cached: no processes, no connection to a scheduler
+            return [r for r in results if r is not None]
         with _executor(workers, scheduler, cluster) as pool:
             if pool is None:
                 for i in todo:
