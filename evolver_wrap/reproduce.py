@@ -28,7 +28,7 @@ from .sweep import Point, run_points  # noqa: E402
 WET = {"plateau_borders.area_ratio": 0.01, "plateau_borders.contact_angle": 0.18}
 STANDARD_WET = DEFAULT_SCENE.with_overrides(WET)
 QUICK = {"numerics.segment_min": 0.01, "numerics.segment_max": 0.03, "numerics.dt": 2e-5,
-         "numerics.t_max": 0.3, "numerics.dump_interval": 0.1}
+         "numerics.t_max": 0.15, "numerics.dump_interval": 0.05}
 #: Time-series figures run this long at most (the paper's Figs. 4-6 show the approach).
 SERIES_T_MAX = 2.5
 
@@ -45,15 +45,19 @@ def _scene(overrides: dict[str, Any], quick: bool, t_max: float | None = None) -
     return base.with_overrides(o)
 
 
-def _label(o: dict[str, Any]) -> str:
-    return ",".join(f"{k.split('.')[-1]}={v:g}" for k, v in sorted(o.items()))
+def run_name(scene: Scene) -> str:
+    """A readable directory name that is the same for the same scene in every figure."""
+    wet = (f"pb{scene.plateau_borders.area_ratio:g}_th{scene.plateau_borders.contact_angle:g}"
+           if scene.wet else "dry")
+    v = scene.drive.velocity if scene.drive else 0.0
+    return f"A{scene.lens.area:g}_{wet}_V{v:g}-{scene.hash()[:8]}"
 
 
 def _run_cases(cases: dict[str, dict[str, Any]], out: Path, quick: bool, workers: int | None,
                t_max: float | None) -> dict[str, Run]:
-    points = {name: Point(_scene(o, quick, t_max), out / "runs" / (_label(o) or "dry")
-                          if not quick else out / "runs-quick" / (_label(o) or "dry"))
-              for name, o in cases.items()}
+    runs_dir = out / ("runs-quick" if quick else "runs")
+    scenes = {name: _scene(o, quick, t_max) for name, o in cases.items()}
+    points = {name: Point(sc, runs_dir / run_name(sc)) for name, sc in scenes.items()}
     results = run_points(list(points.values()), workers=workers, label="runs")
     runs = {}
     for (name, p), res in zip(points.items(), results, strict=True):

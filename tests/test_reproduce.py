@@ -1,0 +1,43 @@
+"""The paper's figures reproduce from one call each (quick: coarse and short, a smoke test
+of the whole path: runs, cache, CSV, PNG)."""
+
+from __future__ import annotations
+
+import pandas as pd
+import pytest
+
+from evolver_wrap.reproduce import reproduce
+
+
+@pytest.fixture(scope="module")
+def quick_figures(tmp_path_factory):
+    out = tmp_path_factory.mktemp("paper")
+    return out, reproduce(["fig3", "fig4", "fig5", "fig6"], out, quick=True)
+
+
+def test_every_figure_writes_png_and_csv(quick_figures):
+    out, files = quick_figures
+    for n in ("fig3", "fig4", "fig5", "fig6"):
+        png, csv = out / n / f"{n}.png", out / n / f"{n}.csv"
+        assert png in files and csv in files
+        assert png.stat().st_size > 10_000
+        assert len(pd.read_csv(csv)) > 10
+
+
+def test_figures_share_runs_and_second_call_runs_nothing(quick_figures):
+    out, _ = quick_figures
+    runs = sorted(p.name for p in (out / "runs-quick").iterdir() if p.is_dir())
+    # dry + 3 liquid fractions + 4 other contact angles + 3 other lens sizes
+    assert len(runs) == 11, runs
+    before = {p: p.stat().st_mtime for p in (out / "runs-quick").glob("*/summary.json")}
+    reproduce(["fig4"], out, quick=True)
+    after = {p: p.stat().st_mtime for p in (out / "runs-quick").glob("*/summary.json")}
+    assert before == after
+
+
+def test_fig4_trend_wet_lens_starts_higher(quick_figures):
+    out, _ = quick_figures
+    t = pd.read_csv(out / "fig4" / "fig4.csv")
+    first = t[t["t"] == 0].set_index("case")["height"]
+    assert first["dry"] < first["A_PB/A_b = 0.005"] < first["A_PB/A_b = 0.01"] \
+        < first["A_PB/A_b = 0.02"]
