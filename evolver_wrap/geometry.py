@@ -88,10 +88,10 @@ class Mesh:
     _sides: dict[int, list[tuple[int, int, list[int]]]] = field(default_factory=dict)
 
     def add_vertex(self, x: float, y: float, kind: int = INTERIOR, constraint: int | None = None,
-                   fixed: bool = False, wcot: float = 0.0) -> int:
+                   fixed: bool = False, wpsi: float = 0.0) -> int:
         self.vertices.append(
             {"id": len(self.vertices) + 1, "x": float(x), "y": float(y), "kind": kind,
-             "constraint": constraint, "fixed": fixed, "wcot": wcot}
+             "constraint": constraint, "fixed": fixed, "wpsi": wpsi}
         )
         return len(self.vertices)
 
@@ -195,9 +195,10 @@ def dry_lens_mesh(area: float, width: float, segment: float,
     m = Mesh(films=list(DRY_FILMS))
     span, up, down = m.films
     j = m.add_vertex(0.0, h, JUNCTION)
-    t = m.add_vertex(0.0, width, WALL_CONTACT, constraint=TOP)
-    a = m.add_vertex(-foot, 0.0, WALL_CONTACT, constraint=BOTTOM)
-    b = m.add_vertex(foot, 0.0, WALL_CONTACT, constraint=BOTTOM)
+    # wall contacts: the film leaves the wall at 90 degrees (wpsi: angle of its tangent)
+    t = m.add_vertex(0.0, width, WALL_CONTACT, constraint=TOP, wpsi=-math.pi / 2)
+    a = m.add_vertex(-foot, 0.0, WALL_CONTACT, constraint=BOTTOM, wpsi=math.pi / 2)
+    b = m.add_vertex(foot, 0.0, WALL_CONTACT, constraint=BOTTOM, wpsi=math.pi / 2)
     n_arc = _segments(radius * math.pi / 3.0, segment)
     m.add_curve(_line(np.array([0.0, h]), np.array([0.0, width]), segment), j, t, DRIVING,
                 OUTSIDE, film=span)
@@ -221,14 +222,14 @@ def wet_lens_mesh(area: float, width: float, segment: float, area_ratio: float,
     Curves 1-3 are the films as in the dry lens, now ending at border corners (kind 1 at
     the bulk border, kind 4 at a wall border's apex). Curves 4-12 are border interfaces of
     tension gamma_PB, each with its border on the left; wall corners (kind 2) carry
-    ``wcot`` = -/+ cot(theta) for the left/right corner of their border.
+    ``wpsi``, the angle its interface must leave the wall at: theta (bottom wall, upstream
+    corner), pi - theta (bottom, downstream), -theta and theta - pi (top).
     """
     h = static_height(area)
     radius = 2.0 * h / math.sqrt(3.0)
     foot = h / math.sqrt(3.0)
     r = border_radius(area_ratio, area)
     gpb = border_tension(contact_angle)
-    cot = 1.0 / math.tan(contact_angle)
     if r > 0.8 * foot or h + r / math.sqrt(3.0) > width - 1.5 * r:
         raise ValueError(f"Plateau borders of radius {r:.3g} do not fit the lens")
     bulk, top, upb, downb = 3, 4, 5, 6
@@ -291,8 +292,11 @@ def wet_lens_mesh(area: float, width: float, segment: float, area_ratio: float,
         sign = +1 for the bottom wall (border above it), -1 for the top wall."""
         apex = m.add_vertex(x, y_wall + sign * r, APEX)
         wall = BOTTOM if sign > 0 else TOP
-        wl = m.add_vertex(x - r, y_wall, WALL_CONTACT, constraint=wall, wcot=-cot)
-        wr = m.add_vertex(x + r, y_wall, WALL_CONTACT, constraint=wall, wcot=cot)
+        th = contact_angle
+        wl = m.add_vertex(x - r, y_wall, WALL_CONTACT, constraint=wall,
+                          wpsi=th if sign > 0 else -th)
+        wr = m.add_vertex(x + r, y_wall, WALL_CONTACT, constraint=wall,
+                          wpsi=math.pi - th if sign > 0 else th - math.pi)
         # quarter circles centred at (x -/+ r, y_wall + sign r)
         cl = (x - r, y_wall + sign * r)
         cr = (x + r, y_wall + sign * r)

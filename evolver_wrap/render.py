@@ -28,7 +28,8 @@ SCRIPT = "run.cmd"
 RESUME_SCRIPT = "resume.cmd"
 
 #: Per-vertex work attributes of the dynamics (reals), declared in the datafile.
-DYNAMIC_VERTEX_REALS = ["fx", "fy", "cx", "cy", "lsum", "nx", "ny", "ww", "kn", "ddx", "ddy"]
+DYNAMIC_VERTEX_REALS = ["fx", "fy", "cx", "cy", "lsum", "nx", "ny", "ww", "kn", "ddx", "ddy",
+                        "wpsi"]
 
 #: Static blocks always present; dynamic blocks in the order they are defined.
 STATIC_BLOCKS = ["globals", "report", "dump", "regrid", "minimise"]
@@ -63,8 +64,10 @@ def effect_blocks(scene: Scene) -> list[str]:
     one no Plateau-border blocks)."""
     if not scene.dynamic:
         return list(STATIC_BLOCKS)
-    wall = "wall_contact_angle" if scene.wet else "wall"
-    return STATIC_BLOCKS + [wall if b == "wall" else b for b in DYNAMIC_BLOCKS]
+    blocks = list(DYNAMIC_BLOCKS)
+    if scene.numerics.corner_rule == "extrapolated":
+        blocks.insert(blocks.index("junction"), "end_tangent")
+    return STATIC_BLOCKS + blocks
 
 
 def build_mesh(scene: Scene) -> Mesh:
@@ -125,8 +128,8 @@ def render(scene: Scene) -> Rendered:
         "numerics": n,
         "blocks": effect_blocks(scene),
         "binary_hint": f"evolver-nox-{n.precision}",
-        "vertex_work_reals": (DYNAMIC_VERTEX_REALS + (["wcot"] if scene.wet else [])
-                              if scene.dynamic else []),
+        "vertex_work_reals": DYNAMIC_VERTEX_REALS if scene.dynamic else [],
+        "extrapolated": scene.numerics.corner_rule == "extrapolated",
     }
     return Rendered(
         datafile=env.get_template("lens.fe.j2").render(**ctx),

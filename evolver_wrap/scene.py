@@ -38,6 +38,7 @@ class SceneError(ValueError):
 
 
 PRECISIONS = ("d", "ld", "q")
+CORNER_RULES = ("paper", "extrapolated")
 #: Explicit stability limit of the film step: dt <= STABILITY_COEFF * segment_min**2
 #: (diffusion-like: l^2 / (2 gamma) for film tension 1; measured: 0.4 and 0.6 stable,
 #: 0.8 zig-zags).
@@ -89,6 +90,10 @@ class Numerics:
     minimise_steps: int = 300  #: Evolver 'g' iterations per minimisation round
     minimise_rounds: int = 10  #: rounds of minimisation, each followed by regridding
     junction_iterations: int = 6  #: Newton iterations for the Fermat point per step
+    #: "paper": corners from the end segments (the paper's rule, first order in the segment
+    #: length); "extrapolated": from the end tangents, each end segment's direction turned
+    #: back by half a segment of the curve's turning (second order)
+    corner_rule: str = "paper"
     timeout_s: float = 3600.0  #: wall-clock limit of the Evolver process
 
     @property
@@ -247,6 +252,10 @@ class Scene:
         _check("numerics.segment_max", n.segment_max,
                n.segment_min * 2 <= n.segment_max <= 0.2 * h,
                f"in [2*segment_min = {2 * n.segment_min:g}, {0.2 * h:g}]")
+        if n.corner_rule not in CORNER_RULES:
+            raise SceneError(
+                f"numerics.corner_rule = {n.corner_rule!r}: allowed values are "
+                f"{list(CORNER_RULES)}")
         if n.precision not in PRECISIONS:
             raise SceneError(
                 f"numerics.precision = {n.precision!r}: allowed values are {list(PRECISIONS)}"

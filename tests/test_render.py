@@ -35,7 +35,7 @@ def test_dry_scene_renders_no_plateau_border_code():
 
 
 def test_scene_values_reach_the_script():
-    s = DEFAULT_SCENE.with_overrides({"numerics.dt": 2e-5, "drive.velocity": 3.25})
+    s = DEFAULT_SCENE.with_overrides({"numerics.dt": 1.2e-5, "drive.velocity": 3.25})
     r = render(s)
-    assert "dt := 2.0000000000000002e-05" in r.script or "dt := 2e-05" in r.script
+    assert "dt := 1.2e-05" in r.script or "dt := 1.2000000000000002e-05" in r.script
     assert "drive_velocity := 3.25" in r.script

@@ -40,9 +40,9 @@ def static_wet(tmp_path_factory):
 
 def test_wet_scene_renders_border_blocks_only_when_wet():
     wet = render(DEFAULT_SCENE.with_overrides(WET))
-    assert "wall_contact_angle" in wet.script and "Plateau border" in wet.datafile
+    assert "contact angle theta" in wet.script and "Plateau border" in wet.datafile
     dry = render(DEFAULT_SCENE)
-    assert "wall_contact_angle" not in dry.script
+    assert "contact angle" not in dry.script
     # area_ratio 0 is the dry foam, rendered exactly as a scene without the section
     zero = DEFAULT_SCENE.with_overrides({"plateau_borders.area_ratio": 0.0})
     assert render(zero).script == dry.script
