@@ -99,8 +99,10 @@ def test_streams_lines_and_measures_cpu(tmp_path):
 
 
 def test_timeout_of_a_run_keeps_directory_and_says_failed(tmp_path):
-    scene = DEFAULT_SCENE.with_overrides({"numerics.timeout_s": 2.0, "numerics.t_max": 50.0,
-                                         "numerics.dump_interval": 0.01})
+    scene = DEFAULT_SCENE.with_overrides({"numerics.timeout_s": 4.0, "numerics.t_max": 50.0,
+                                         "numerics.dump_interval": 0.01,
+                                         "numerics.minimise_steps": 50,
+                                         "numerics.minimise_rounds": 2})
     with pytest.raises(EvolverTimeout):
         run(scene, tmp_path / "r", progress=False)
     r = Run(tmp_path / "r")
