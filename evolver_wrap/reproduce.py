@@ -96,7 +96,7 @@ def _series_figure(runs: dict[str, Run], path: Path, title: str,
 
 def fig3(out: Path, quick: bool = False, workers: int | None = None) -> list[Path]:
     """Initial and steady shapes, dry (black) against wet (blue), A_b 0.205, V_d 2."""
-    runs = _run_cases({"dry": {}, "wet": WET}, out, quick, workers, None)
+    runs = _run_cases({"dry": {}, "wet": WET}, out, quick, workers, SERIES_T_MAX)
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.5))
     rows = []
     for ax, which, tag in zip(axes, ("initial", "final"), "ab", strict=True):
