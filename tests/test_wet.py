@@ -99,3 +99,15 @@ def test_driven_wet_lens_moves_and_deforms(wet_run):
     assert ts["height"].iloc[-1] < ts["height"].iloc[0]
     assert ts["phi"].iloc[-1] > 0.1
     assert (ts["drive_pressure"].iloc[10:] > 0).all()
+
+
+def test_fast_wet_lens_detaches_when_the_leading_film_vanishes(tmp_path):
+    # V_d = 4 is just under the dry critical velocity (4.05) but above the wet one: the bulk
+    # border runs into the leading wall border (the leading lens film shrinks to nothing)
+    scene = DEFAULT_SCENE.with_overrides({**COARSE, **WET, "numerics.dt": 4e-5,
+                                          "drive.velocity": 4.0, "numerics.t_max": 2.0})
+    r = run(scene, tmp_path / "r", progress=False)
+    s = r.summary
+    assert s["status"] == "detached", s
+    assert 0.1 < s["t_end"] < 2.0
+    assert abs(s["lens_area_drift"]) < 1e-3 and s["border_area_drift"] < 1e-3
