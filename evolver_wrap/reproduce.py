@@ -67,6 +67,15 @@ def _run_cases(cases: dict[str, dict[str, Any]], out: Path, quick: bool, workers
     return runs
 
 
+def _label_panels(axes: Sequence[plt.Axes], xlabel: str, ylabels: Sequence[str]) -> None:
+    """Axis labels, (a)/(b) tags and a light grid on a row of panels."""
+    for ax, ylabel, tag in zip(axes, ylabels, "abcdef", strict=False):
+        ax.set_xlabel(xlabel)
+        ax.set_ylabel(ylabel)
+        ax.set_title(f"({tag})", loc="left")
+        ax.grid(alpha=0.3)
+
+
 def _series_figure(runs: dict[str, Run], path: Path, title: str,
                    height_of: Callable[[Run, pd.DataFrame], pd.Series] | None = None,
                    height_label: str = "lens height h") -> pd.DataFrame:
@@ -80,12 +89,7 @@ def _series_figure(runs: dict[str, Run], path: Path, title: str,
         rows.append(pd.DataFrame({"case": name, "t": ts["t"], "height": ts["height"],
                                   "height_plotted": h, "phi": ts["phi"],
                                   "drive_pressure": ts["drive_pressure"]}))
-    axes[0].set_ylabel(height_label)
-    axes[1].set_ylabel("rotation angle phi (rad)")
-    for ax, tag in zip(axes, "ab", strict=True):
-        ax.set_xlabel("t")
-        ax.set_title(f"({tag})", loc="left")
-        ax.grid(alpha=0.3)
+    _label_panels(axes, "t", (height_label, "rotation angle phi (rad)"))
     axes[1].legend(fontsize=8)
     fig.suptitle(title)
     fig.tight_layout()
@@ -204,12 +208,8 @@ def fig7(out: Path, quick: bool = False, workers: int | None = None) -> list[Pat
             ax.plot(ok["drive.velocity"], ok[col], "o-", color=f"C{i}", label=f"A_b={area:g}")
             det = g[g["status"] == "detached"]
             ax.plot(det["drive.velocity"], [ax.get_ylim()[0]] * len(det), "x", color=f"C{i}")
-    axes[0].set_ylabel("steady lens height h")
-    axes[1].set_ylabel("steady rotation angle phi (rad)")
-    for ax, tag in zip(axes, "ab", strict=True):
-        ax.set_xlabel("driving velocity V_d")
-        ax.set_title(f"({tag})", loc="left")
-        ax.grid(alpha=0.3)
+    _label_panels(axes, "driving velocity V_d",
+                  ("steady lens height h", "steady rotation angle phi (rad)"))
     axes[0].legend(fontsize=8)
     fig.suptitle("Steady states, A_PB/A_b = 0.01, theta = 0.18 (x: detached)")
     fig.tight_layout()
