@@ -15,7 +15,7 @@ import pandas as pd
 
 from .scene import Scene
 
-#: Values the Evolver script reports (columns of timeseries.csv, in order).
+#: Run statuses: how the Evolver script ended, or what the wrapper saw.
 STATUSES = ("static", "steady", "detached", "t_max", "failed", "interrupted", "running")
 
 
@@ -92,18 +92,6 @@ def _plain(v: Any) -> Any:
     if isinstance(v, np.generic):
         return v.item()
     return v
-
-
-def windowed_change(ts: pd.DataFrame, column: str, window: float) -> pd.Series:
-    """Relative change of ``column`` over the preceding ``window`` of time, at every row."""
-    t = ts["t"].to_numpy()
-    y = ts[column].to_numpy()
-    idx = np.searchsorted(t, t - window + 1e-12)
-    prev = y[idx]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        rel = np.abs(y - prev) / np.abs(y)
-    rel[t - t[0] < window - 1e-12] = np.nan
-    return pd.Series(rel, index=ts.index, name=f"{column}_change")
 
 
 def corner_angles(dump: Any, contact_angle: float | None = None) -> pd.DataFrame:

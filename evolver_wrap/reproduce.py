@@ -276,10 +276,4 @@ def reproduce(names: Sequence[str], out: str | Path = "runs/paper", quick: bool 
     return written
 
 
-def steady_values(runs: dict[str, Run]) -> pd.DataFrame:
-    """Summary values of a set of runs, one row each (for tables in REPRODUCTION.md)."""
-    keys = ["status", "t_end", "height", "phi", "drive_pressure", "border_area_drift"]
-    return pd.DataFrame({n: {k: r.summary.get(k) for k in keys} for n, r in runs.items()}).T
-
-
-__all__ = ["FIGURES", "STANDARD_WET", "reproduce", "steady_values"]
+__all__ = ["FIGURES", "STANDARD_WET", "reproduce"]
