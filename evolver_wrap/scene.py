@@ -88,7 +88,7 @@ class Numerics:
     area_feedback: float = 0.0  #: k in dA/dt += k (A_target - A); 0 = off
     detach_length: float = 0.0  #: leading-film length that means detached; 0 = 3*segment_min
     minimise_steps: int = 300  #: Evolver 'g' iterations per minimisation round
-    minimise_rounds: int = 10  #: rounds of minimisation, each followed by regridding
+    minimise_rounds: int = 16  #: rounds of minimisation, each followed by regridding
     junction_iterations: int = 6  #: Newton iterations for the Fermat point per step
     #: "paper": corners from the end segments (the paper's rule, first order in the segment
     #: length); "extrapolated": from the end tangents, each end segment's direction turned
