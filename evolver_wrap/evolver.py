@@ -46,6 +46,11 @@ class EvolverTimeout(EvolverError):
     """The run exceeded its wall-clock limit and was killed."""
 
 
+class SimulationFailed(EvolverError):
+    """Evolver ran, but the simulation's own guards stopped it (NaN, area jump, zig-zag
+    mesh, collapsed segment): the reason is in the message and in summary.json."""
+
+
 def find_binary(precision: str = "d") -> Path:
     """The Evolver binary: $EVOLVER if set, else ``evolver-nox-<precision>`` on PATH."""
     env = os.environ.get("EVOLVER")

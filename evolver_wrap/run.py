@@ -33,7 +33,7 @@ import pandas as pd
 from . import __version__
 from .analysis import summarise
 from .dump import Dump, parse_dump
-from .evolver import EvolverError, find_binary, launch, version_banner
+from .evolver import EvolverError, SimulationFailed, find_binary, launch, version_banner
 from .files import atomic_write_json, atomic_write_text, read_json
 from .render import DATAFILE, RESUME_SCRIPT, SCRIPT, render, render_resume, template_digest
 from .scene import Scene
@@ -284,6 +284,9 @@ def _execute(out: Path, scene: Scene, manifest: dict[str, Any], binary: Path, da
     atomic_write_json(out / MANIFEST_FILE, manifest)
     if error is not None:
         raise error
+    if stream.status == "failed":
+        raise SimulationFailed(f"the simulation stopped itself at t = {stream.t:g}: "
+                               f"{stream.reason}", out / LOG_FILE)
     return Run(out)
 
 

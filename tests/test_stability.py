@@ -29,3 +29,20 @@ def test_running_script_detects_the_zig_zag(tmp_path):
            on_line=lines.append)
     status = [ln for ln in lines if ln.startswith("STATUS ")]
     assert status == ["STATUS failed mesh_oscillation"], status
+
+
+def test_a_run_that_stops_itself_raises_with_the_reason_and_keeps_its_files(tmp_path):
+    from evolver_wrap.evolver import SimulationFailed
+    from evolver_wrap.run import Run, _execute, prepare_directory
+
+    scene = Scene(numerics=Numerics(segment_min=0.01, segment_max=0.03, dt=1.2e-4, t_max=0.4))
+    out = tmp_path / "r"
+    prepare_directory(out, overwrite=False)
+    (out / "scene.toml").write_text(scene.to_toml())
+    render(scene).write(out)
+    with pytest.raises(SimulationFailed, match="mesh_oscillation") as exc:
+        _execute(out, scene, {"status": "running"}, find_binary("d"), DATAFILE, SCRIPT, False)
+    assert exc.value.log == out / "evolver.log"
+    r = Run(out)
+    assert r.summary["status"] == "failed" and r.summary["reason"] == "mesh_oscillation"
+    assert r.status == "failed" and len(r.timeseries) > 0 and r.dumps()
