@@ -40,7 +40,7 @@ from __future__ import annotations
 
 import math
 import re
-from collections.abc import Iterable, Iterator, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, NamedTuple
@@ -1056,22 +1056,20 @@ class _Parser:
                 row.update(zip(names, values, strict=True))
 
     def real_value(self, cur: _Cursor, tok: _Tok, kind: str, eid: int) -> float:
-        t = cur.next()
-        value = _number(t.value) if t is not None and t.kind == "word" else None
-        if value is None:
-            got = "end of line" if t is None else f"'{t.value}'"
-            raise self.error(
-                tok.line, f"expected a number after '{tok.value}' in {kind} {eid}, got {got}"
-            )
-        return value
+        return self._value(cur, tok, kind, eid, _number, "a number")
 
     def int_value(self, cur: _Cursor, tok: _Tok, kind: str, eid: int) -> int:
+        return self._value(cur, tok, kind, eid, _integer, "an integer")
+
+    def _value(self, cur: _Cursor, tok: _Tok, kind: str, eid: int,
+               parse: Callable[[str], Any], what: str) -> Any:
+        """The word after keyword ``tok``, parsed by ``parse``, or a parse error."""
         t = cur.next()
-        value = _integer(t.value) if t is not None and t.kind == "word" else None
+        value = parse(t.value) if t is not None and t.kind == "word" else None
         if value is None:
             got = "end of line" if t is None else f"'{t.value}'"
             raise self.error(
-                tok.line, f"expected an integer after '{tok.value}' in {kind} {eid}, got {got}"
+                tok.line, f"expected {what} after '{tok.value}' in {kind} {eid}, got {got}"
             )
         return value
 
