@@ -330,7 +330,7 @@ def resume(run_dir: str | Path, *, t_max: float | None = None, progress: bool | 
         {"from_dump": str(dump.relative_to(r.path)), "t": t_dump, "previous_status": status,
          "start": _now(), "command_line": command if command is not None else sys.argv})
     manifest.update({"status": "running", "wrapper_pid": os.getpid(),
-                     "host": os.uname().nodename, "end": None})
+                     "host": os.uname().nodename, "end": None, "scene_hash": scene.hash()})
     atomic_write_json(r.path / MANIFEST_FILE, manifest)
     return _execute(r.path, scene, manifest, binary, str(dump.relative_to(r.path)),
                     RESUME_SCRIPT, progress, append=True,

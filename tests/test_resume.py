@@ -58,8 +58,11 @@ def test_resume_after_sigkill_equals_uninterrupted_run(tmp_path):
 
 def test_resume_extends_a_finished_run_and_refuses_nonsense(tmp_path):
     r = run(SCENE.with_overrides({"numerics.t_max": 0.1}), tmp_path / "r", progress=False)
+    old_hash = r.scene.hash()
     longer = resume(r.path, t_max=0.15, progress=False)
     assert longer.summary["t_end"] == pytest.approx(0.15)
+    # the directory now holds the longer scene, and says so (the sweep cache keys on it)
+    assert longer.manifest["scene_hash"] == longer.scene.hash() != old_hash
     static = run(Scene(drive=None), tmp_path / "s",
                  progress=False)
     with pytest.raises(RunDirectoryError, match="static"):
