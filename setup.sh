@@ -21,4 +21,4 @@ if [ ! -x .venv/bin/python ]; then
 fi
 .venv/bin/python -m pip install -q --upgrade pip >/dev/null 2>&1 || true
 .venv/bin/python -m pip install -q -e '.[test]'
-echo "setup: ready ($(.venv/bin/evolver-wrap --version), $(evolver-nox-d -V 2>/dev/null | head -1 || echo "EVOLVER=$EVOLVER"))" >&2
+echo "setup: ready ($(.venv/bin/evolver-wrap --version), $(evolver-nox-d -V 2>/dev/null | head -1 || echo "EVOLVER=${EVOLVER:-}"))" >&2
