@@ -473,34 +473,17 @@ def test_truncated_specific_places(tmp_path: Path) -> None:
         line=line_of(REFINED, "  8       "),
         match="expected 2 numeric coordinates for vertex 8, got 1",
     )
-    # inside an array value
-    cut = REFINED.index("vel {0.5,") + len("vel {0.5,")
-    expect_error(
-        write(tmp_path, REFINED[:cut]),
-        line=line_of(REFINED, "vel {0.5,"),
-        match=r"unterminated '\{'",
-    )
-    # inside the /*actual: */ comment of body 2
-    cut = REFINED.index("/*actual: 0.19") + 9
-    expect_error(
-        write(tmp_path, REFINED[:cut]),
-        line=line_of(REFINED, "/*actual: 0.19"),
-        match=r"unterminated /\* comment",
-    )
-    # after "volume" of body 1
-    cut = REFINED.index("volume 1.4") + len("volume")
-    expect_error(
-        write(tmp_path, REFINED[:cut]),
-        line=line_of(REFINED, "volume 1.4"),
-        match="expected a number after 'volume' in body 1",
-    )
-    # in the top section
-    cut = REFINED.index("PARAMETER lens_area") + len("PARAMETER lens_area")
-    expect_error(
-        write(tmp_path, REFINED[:cut]),
-        line=line_of(REFINED, "PARAMETER lens_area"),
-        match="expected a value for PARAMETER lens_area",
-    )
+    # (where the file is cut: marker and characters kept past it, error message)
+    cuts = [
+        ("vel {0.5,", len("vel {0.5,"), r"unterminated '\{'"),  # inside an array value
+        ("/*actual: 0.19", 9, r"unterminated /\* comment"),  # inside body 2's comment
+        ("volume 1.4", len("volume"), "expected a number after 'volume' in body 1"),
+        ("PARAMETER lens_area", len("PARAMETER lens_area"),
+         "expected a value for PARAMETER lens_area"),  # in the top section
+    ]
+    for marker, keep, match in cuts:
+        cut = REFINED.index(marker) + keep
+        expect_error(write(tmp_path, REFINED[:cut]), line=line_of(REFINED, marker), match=match)
     cut = REFINED.index("vertices ")
     expect_error(write(tmp_path, REFINED[:cut]), match="top section.*'vertices'")
     # in the continuation line of a face
