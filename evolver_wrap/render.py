@@ -31,6 +31,11 @@ RESUME_SCRIPT = "resume.cmd"
 DYNAMIC_VERTEX_REALS = ["fx", "fy", "cx", "cy", "lsum", "nx", "ny", "ww", "kn", "ddx", "ddy",
                         "wpsi"]
 
+#: ... and those of the semi-implicit step (numerics.method = "implicit").
+IMPLICIT_VERTEX_REALS = ["iu", "iz"]
+#: Points per film the implicit solve can hold (its work arrays).
+IMPLICIT_MAX_POINTS = 20000
+
 #: Static blocks always present; dynamic blocks in the order they are defined.
 STATIC_BLOCKS = ["globals", "report", "dump", "regrid", "minimise"]
 DYNAMIC_BLOCKS = ["curvature", "pressure", "sweep", "motion", "junction", "wall", "drive",
@@ -67,6 +72,8 @@ def effect_blocks(scene: Scene) -> list[str]:
     blocks = list(DYNAMIC_BLOCKS)
     if scene.numerics.corner_rule == "extrapolated":
         blocks.insert(blocks.index("junction"), "end_tangent")
+    if scene.numerics.method == "implicit":
+        blocks.insert(blocks.index("pressure"), "implicit")
     return STATIC_BLOCKS + blocks
 
 
@@ -107,6 +114,7 @@ def render(scene: Scene) -> Rendered:
     env = environment()
     mesh = build_mesh(scene)
     n = scene.numerics
+    implicit = scene.dynamic and n.method == "implicit"
     ctx = {
         "title": f"evolver_wrap scene {scene.hash()}",
         "version": __version__,
@@ -128,8 +136,11 @@ def render(scene: Scene) -> Rendered:
         "numerics": n,
         "blocks": effect_blocks(scene),
         "binary_hint": f"evolver-nox-{n.precision}",
-        "vertex_work_reals": DYNAMIC_VERTEX_REALS if scene.dynamic else [],
+        "vertex_work_reals": (DYNAMIC_VERTEX_REALS + (IMPLICIT_VERTEX_REALS if implicit else [])
+                              if scene.dynamic else []),
         "extrapolated": scene.numerics.corner_rule == "extrapolated",
+        "implicit": implicit,
+        "implicit_max_points": IMPLICIT_MAX_POINTS,
     }
     return Rendered(
         datafile=env.get_template("lens.fe.j2").render(**ctx),

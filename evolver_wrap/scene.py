@@ -39,6 +39,7 @@ class SceneError(ValueError):
 
 PRECISIONS = ("d", "ld", "q")
 CORNER_RULES = ("paper", "extrapolated")
+METHODS = ("explicit", "implicit")
 #: Explicit stability limit of the film step: dt <= STABILITY_COEFF * segment_min**2
 #: (diffusion-like: l^2 / (2 gamma) for film tension 1; measured: 0.4 and 0.6 stable,
 #: 0.8 zig-zags).
@@ -94,6 +95,9 @@ class Numerics:
     #: length); "extrapolated": from the end tangents, each end segment's direction turned
     #: back by half a segment of the curve's turning (second order)
     corner_rule: str = "paper"
+    #: "explicit": explicit Euler step (the paper's; dt below the stability limit);
+    #: "implicit": curvature semi-implicit along each film (stable far beyond it)
+    method: str = "explicit"
     timeout_s: float = 3600.0  #: wall-clock limit of the Evolver process
 
     @property
@@ -252,18 +256,14 @@ class Scene:
         _check("numerics.segment_max", n.segment_max,
                n.segment_min * 2 <= n.segment_max <= 0.2 * h,
                f"in [2*segment_min = {2 * n.segment_min:g}, {0.2 * h:g}]")
-        if n.corner_rule not in CORNER_RULES:
-            raise SceneError(
-                f"numerics.corner_rule = {n.corner_rule!r}: allowed values are "
-                f"{list(CORNER_RULES)}")
-        if n.precision not in PRECISIONS:
-            raise SceneError(
-                f"numerics.precision = {n.precision!r}: allowed values are {list(PRECISIONS)}"
-            )
+        _choice("numerics.corner_rule", n.corner_rule, CORNER_RULES)
+        _choice("numerics.precision", n.precision, PRECISIONS)
+        _choice("numerics.method", n.method, METHODS)
         limit = STABILITY_COEFF * n.segment_min**2
-        _check("numerics.dt", n.dt, n.dt <= limit,
+        _check("numerics.dt", n.dt, n.method != "explicit" or n.dt <= limit,
                f"<= the explicit stability limit {STABILITY_COEFF:g} * segment_min^2 = "
-               f"{limit:.3g} (a larger step makes the mesh zig-zag)")
+               f"{limit:.3g} (a larger step makes the mesh zig-zag; numerics.method = "
+               f"'implicit' allows more)")
         _check("numerics.t_max", n.t_max, n.t_max > 0, "> 0")
         _check("numerics.steady_tol", n.steady_tol, 0 < n.steady_tol < 1, "in (0, 1)")
         _check("numerics.steady_window", n.steady_window, n.steady_window >= n.dt,
@@ -289,6 +289,11 @@ class Scene:
 def n_seg_ok(radius: float, segment_max: float) -> bool:
     """A border side (about a sixth of a circle of the border radius) gets >= 2 segments."""
     return segment_max <= radius * math.pi / 6.0
+
+
+def _choice(key: str, value: Any, allowed: tuple[str, ...]) -> None:
+    if value not in allowed:
+        raise SceneError(f"{key} = {value!r}: allowed values are {list(allowed)}")
 
 
 def _check(key: str, value: Any, ok: bool, allowed: str) -> None:
