@@ -5,6 +5,7 @@ Everything else in the package talks to Evolver only through :func:`launch`.
 
 from __future__ import annotations
 
+import errno
 import os
 import re
 import shutil
@@ -44,6 +45,32 @@ class EvolverRuntimeError(EvolverError):
 
 class EvolverTimeout(EvolverError):
     """The run exceeded its wall-clock limit and was killed."""
+
+
+class OutputWriteError(EvolverError):
+    """The wrapper could not write the run's output (its log or time series); Evolver was
+    stopped at once. ``disk_full`` is True for ENOSPC, EDQUOT and EFBIG."""
+
+    def __init__(self, message: str, log: Path | None = None, disk_full: bool = False):
+        self.disk_full = disk_full
+        super().__init__(message, log)
+
+
+#: errno values that mean "no room for the output": disk full, quota, file-size limit.
+NO_ROOM = (errno.ENOSPC, errno.EDQUOT, errno.EFBIG)
+
+
+def output_error(exc: OSError, what: str, log: Path | None = None) -> OutputWriteError:
+    """An :class:`OutputWriteError` for ``exc`` raised while writing ``what``; a full disk
+    reads "disk full: ..." (the reason recorded in summary.json and manifest.json)."""
+    full = exc.errno in NO_ROOM
+    cause = os.strerror(exc.errno) if exc.errno else str(exc)
+    if not full:
+        return OutputWriteError(f"cannot write {what}: {cause}; Evolver was stopped", log)
+    return OutputWriteError(
+        f"disk full: {cause} writing {what}; Evolver was stopped. Free space (or move the "
+        "run directory), then `evolver-wrap resume RUN_DIR` continues from the last complete "
+        "dump", log, disk_full=True)
 
 
 class SimulationFailed(EvolverError):
@@ -111,30 +138,47 @@ def launch(binary: Path, datafile: str, script: str, cwd: Path, log_path: Path,
                                 start_new_session=True)
     except OSError as exc:
         raise EvolverNotFound(f"cannot start {binary}: {exc}; {INSTALL_HINT}") from exc
-    if on_start:
-        on_start(proc.pid)
     tail: list[str] = []
     callback_error: list[BaseException] = []
+    write_error: list[OutputWriteError] = []
+
+    def stop(exc: BaseException) -> None:
+        """First failure on our side: keep it and stop Evolver (output is not recorded)."""
+        if not callback_error and not write_error:
+            if isinstance(exc, OutputWriteError):
+                write_error.append(exc if exc.log else OutputWriteError(
+                    str(exc), log_path, disk_full=exc.disk_full))
+            elif isinstance(exc, OSError):
+                write_error.append(output_error(exc, "the streamed output", log_path))
+            else:
+                callback_error.append(exc)
+        _kill(proc)
 
     def pump() -> None:
         assert proc.stdout is not None
-        with open(log_path, "a" if append else "w") as log:
-            for line in proc.stdout:
-                log.write(line)
-                log.flush()
-                tail.append(line)
-                del tail[:-200]
-                if on_line and not callback_error:
-                    try:
-                        on_line(line.rstrip("\n"))
-                    except BaseException as exc:  # noqa: BLE001 - re-raised below
-                        callback_error.append(exc)
+        log = _open_log(log_path, append, stop)
+        for line in proc.stdout:  # keep draining after a failure so Evolver never blocks
+            if log is not None and not write_error:
+                try:
+                    log.write(line)
+                    log.flush()
+                except OSError as exc:
+                    stop(output_error(exc, log_path.name, log_path))
+            tail.append(line)
+            del tail[:-200]
+            if on_line and not callback_error and not write_error:
+                try:
+                    on_line(line.rstrip("\n"))
+                except BaseException as exc:  # noqa: BLE001 - re-raised below
+                    stop(exc)
+        _close_quietly(log)
 
     reader = threading.Thread(target=pump, daemon=True)
     reader.start()
     rusage = None
     status = 0
     try:
+        _started(on_start, proc.pid, log_path)
         while True:
             pid, status, rusage = os.wait4(proc.pid, os.WNOHANG)
             if pid:
@@ -150,16 +194,47 @@ def launch(binary: Path, datafile: str, script: str, cwd: Path, log_path: Path,
     except BaseException:
         if proc.poll() is None:
             _kill(proc)
+            proc.wait()
         raise
     reader.join(10)
     proc.returncode = os.waitstatus_to_exitcode(status)
     wall = time.monotonic() - start
     cpu = (rusage.ru_utime + rusage.ru_stime) if rusage else float("nan")
+    if write_error:
+        raise write_error[0]
     if callback_error:
         raise callback_error[0]
     if proc.returncode != 0:
         raise classify_failure(proc.returncode, "".join(tail), log_path)
     return LaunchResult(proc.returncode, wall, cpu, cmd)
+
+
+def _started(on_start: Callable[[int], None] | None, pid: int, log_path: Path) -> None:
+    """Tell the caller the pid (run.py records it in the manifest)."""
+    if on_start is None:
+        return
+    try:
+        on_start(pid)
+    except OSError as exc:
+        raise output_error(exc, "the manifest", log_path) from exc
+
+
+def _open_log(path: Path, append: bool, stop: Callable[[BaseException], None]):
+    try:
+        return open(path, "a" if append else "w")  # noqa: SIM115 - closed by the pump
+    except OSError as exc:
+        stop(output_error(exc, path.name, path))
+        return None
+
+
+def _close_quietly(fh) -> None:
+    """Close a log whose last flush may fail again (the failure is already recorded)."""
+    if fh is None:
+        return
+    try:
+        fh.close()
+    except OSError:
+        pass
 
 
 def _kill(proc: subprocess.Popen) -> None:
@@ -174,6 +249,12 @@ _SCRIPT_LINE = re.compile(r"(\S+\.(?:cmd|fe)) Line (\d+)")
 
 def classify_failure(returncode: int, output: str, log_path: Path) -> EvolverError:
     """Turn a non-zero exit into the most specific exception, quoting Evolver's message."""
+    if returncode == -signal.SIGXFSZ:
+        return OutputWriteError(
+            "disk full: Evolver exceeded the file-size limit (RLIMIT_FSIZE, signal SIGXFSZ) "
+            "writing a file of the run directory; raise the limit (ulimit -f), then "
+            "`evolver-wrap resume RUN_DIR` continues from the last complete dump",
+            log_path, disk_full=True)
     if returncode < 0:
         return EvolverRuntimeError(
             f"Evolver was killed by signal {-returncode} ({signal.Signals(-returncode).name})",

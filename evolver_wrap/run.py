@@ -17,13 +17,14 @@ and ``evolver.log``, which are appended line by line so a killed run keeps its h
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import datetime as _dt
 import os
 import shutil
 import subprocess
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -32,8 +33,18 @@ import pandas as pd
 
 from . import __version__
 from .analysis import summarise
-from .dump import Dump, parse_dump
-from .evolver import EvolverError, SimulationFailed, find_binary, launch, version_banner
+from .dump import Dump, DumpParseError, parse_dump
+from .evolver import (
+    NO_ROOM,
+    EvolverError,
+    EvolverRuntimeError,
+    OutputWriteError,
+    SimulationFailed,
+    find_binary,
+    launch,
+    output_error,
+    version_banner,
+)
 from .files import atomic_write_json, atomic_write_text, read_json
 from .render import DATAFILE, RESUME_SCRIPT, SCRIPT, render, render_resume, template_digest
 from .scene import Scene
@@ -161,8 +172,15 @@ class _Stream:
         self.t = 0.0
         self.t_max = t_max
         self.progress = progress
+        self.detach: dict[str, Any] | None = None
 
     def __call__(self, line: str) -> None:
+        try:
+            self._consume(line)
+        except OSError as exc:
+            raise output_error(exc, TIMESERIES_FILE) from exc
+
+    def _consume(self, line: str) -> None:
         if line.startswith("TS ") and self.columns:
             fields = line.split()[1:]
             if len(fields) == len(self.columns):
@@ -185,9 +203,16 @@ class _Stream:
                                  "dphi": float(f[5]), "dp": float(f[6])})
         elif line.startswith("STEPS "):
             self.steps = int(line.split()[1])
+        elif line.startswith("DETACH "):
+            f = line.split()[1:]
+            self.detach = {"t": float(f[0]), "test": f[1], "gap": float(f[2]),
+                           "leading_film_length": float(f[3])}
 
     def close(self) -> None:
-        self.csv_file.close()
+        try:
+            self.csv_file.close()
+        except OSError:  # its last flush failed too: already reported by the first one
+            pass
 
 
 def _tqdm_progress(t_max: float, label: str) -> tuple[Callable[[float], None], Callable[[], None]]:
@@ -221,15 +246,14 @@ def run(scene: Scene, out: str | Path, *, overwrite: bool = False, progress: boo
 
     Raises :class:`~evolver_wrap.evolver.EvolverError` subclasses when Evolver fails; the
     directory then keeps its log, time series and dumps, with status ``failed`` in both
-    manifest.json and summary.json. ``progress=None`` shows a bar only on a terminal.
+    manifest.json and summary.json (a full disk: :class:`~evolver_wrap.evolver.
+    OutputWriteError`, reason "disk full: ..."). ``progress=None`` shows a bar only on a
+    terminal.
     """
     scene.validate()
     out = Path(out)
     binary = find_binary(scene.numerics.precision)  # fail before touching anything
     banner = version_banner(binary)
-    prepare_directory(out, overwrite)
-    atomic_write_text(out / SCENE_FILE, scene.to_toml())
-    render(scene).write(out)
     manifest: dict[str, Any] = {
         "scene_hash": scene.hash(),
         "template_digest": template_digest(),
@@ -246,9 +270,87 @@ def run(scene: Scene, out: str | Path, *, overwrite: bool = False, progress: boo
         "end": None,
         "status": "running",
     }
-    atomic_write_json(out / MANIFEST_FILE, manifest)
-
+    prepare_directory(out, overwrite)
+    with _setting_up(out, manifest):
+        reserve_space(out)
+        atomic_write_text(out / SCENE_FILE, scene.to_toml())
+        render(scene).write(out)
+        atomic_write_json(out / MANIFEST_FILE, manifest)
     return _execute(out, scene, manifest, binary, DATAFILE, SCRIPT, progress)
+
+
+# ------------------------------------------------------------------ a full disk
+#: Bytes set aside in the run directory while Evolver runs, given back before the final
+#: summary.json and manifest.json are written, so that a full disk can still be recorded.
+RESERVE_FILE = ".space_reserve"
+RESERVE_BYTES = 256 * 1024
+PARTIAL_SUFFIX = ".partial"
+
+
+def reserve_space(out: Path) -> None:
+    """Set RESERVE_BYTES aside (in pieces of 64 kB, below any sane file-size limit)."""
+    chunk = 64 * 1024
+    for i in range(-(-RESERVE_BYTES // chunk)):
+        with open(out / f"{RESERVE_FILE}.{i}", "wb") as fh:
+            fh.write(b"\0" * chunk)
+            fh.flush()
+            os.fsync(fh.fileno())
+
+
+def release_space(out: Path) -> None:
+    for p in out.glob(f"{RESERVE_FILE}.*"):
+        p.unlink(missing_ok=True)
+
+
+@contextlib.contextmanager
+def _setting_up(out: Path, manifest: dict[str, Any]) -> Iterator[None]:
+    """Turn an OSError while the run directory is set up into a RunDirectoryError (and
+    record it in the manifest if there is room)."""
+    try:
+        yield
+    except OSError as exc:
+        release_space(out)
+        where = f" ({Path(exc.filename).name})" if exc.filename else ""
+        reason = f"cannot set up {out}: {exc.strerror or exc}{where}"
+        if exc.errno in NO_ROOM:
+            reason = f"disk full: {reason}"
+        manifest.update({"end": _now(), "status": "failed", "reason": reason})
+        with contextlib.suppress(OSError):
+            atomic_write_json(out / MANIFEST_FILE, manifest)
+        raise RunDirectoryError(reason) from exc
+
+
+def set_aside_partial_dumps(out: Path) -> list[Path]:
+    """Rename dumps that were cut short (a full disk, a kill during a dump) to
+    ``*.dmp.partial``, so the last dump listed is a complete one. Every complete dump of a
+    run ends with the same text (the script's procedures) as its initial dump."""
+    dumps = sorted((out / DUMP_DIR).glob("*.dmp"))
+    initial = [p for p in dumps if p.name.startswith("initial_")]
+    tail = _tail(initial[0]) if initial and _complete_dump(initial[0], None) else None
+    bad = []
+    for p in dumps:
+        if (p in initial and tail is not None) or _complete_dump(p, tail):
+            continue
+        p.rename(p.with_name(p.name + PARTIAL_SUFFIX))
+        bad.append(p)
+    return bad
+
+
+def _tail(path: Path, n: int = 512) -> bytes:
+    with open(path, "rb") as fh:
+        fh.seek(0, os.SEEK_END)
+        fh.seek(max(0, fh.tell() - n))
+        return fh.read()
+
+
+def _complete_dump(path: Path, tail: bytes | None) -> bool:
+    if tail is not None:
+        return _tail(path) == tail
+    try:
+        parse_dump(path)
+    except (DumpParseError, OSError):
+        return False
+    return True
 
 
 def _execute(out: Path, scene: Scene, manifest: dict[str, Any], binary: Path, datafile: str,
@@ -259,43 +361,98 @@ def _execute(out: Path, scene: Scene, manifest: dict[str, Any], binary: Path, da
     show = sys.stderr.isatty() if progress is None else progress
     update, close_bar = (_tqdm_progress(t_total, out.name) if show and scene.dynamic
                          else (None, lambda: None))
-    stream = _Stream(out / TIMESERIES_FILE, t_total, update, append=append)
     wall = cpu = float("nan")
     error: BaseException | None = None
+    stream: _Stream | None = None
+    status, reason = "failed", "no STATUS line from Evolver"
     try:
+        stream = _Stream(out / TIMESERIES_FILE, t_total, update, append=append)
         result = launch(binary, datafile, script, out, out / LOG_FILE,
                         scene.numerics.timeout_s, on_line=stream,
                         on_start=lambda pid: _record_pid(out, manifest, pid), append=append)
         wall, cpu = result.wall_s + wall_before, result.cpu_s + cpu_before
+        status, reason = stream.status, stream.reason
     except KeyboardInterrupt as exc:
         error = exc
-        stream.status, stream.reason = "interrupted", "KeyboardInterrupt"
+        status, reason = "interrupted", "KeyboardInterrupt"
+    except OSError as exc:  # timeseries.csv could not even be opened
+        error = output_error(exc, TIMESERIES_FILE, out / LOG_FILE)
+        reason = str(error)
     except EvolverError as exc:
-        error = exc
-        stream.status, stream.reason = "failed", str(exc)
+        error = _disk_full_if_no_room(exc, out)
+        reason = str(error)
     finally:
-        stream.close()
+        if stream is not None:
+            stream.close()
         close_bar()
-    ts = read_timeseries(out / TIMESERIES_FILE)
-    summary = summarise(ts, scene, stream.status, stream.reason, steps=stream.steps,
-                        wall_s=wall, cpu_s=cpu, windows=stream.windows)
-    atomic_write_json(out / SUMMARY_FILE, summary)
-    manifest.update({"end": _now(), "status": stream.status, "reason": stream.reason})
-    atomic_write_json(out / MANIFEST_FILE, manifest)
+    release_space(out)
+    if status in ("failed", "interrupted"):
+        set_aside_partial_dumps(out)
+    summary = summarise(read_timeseries(out / TIMESERIES_FILE), scene, status, reason,
+                        steps=stream.steps if stream else 0, wall_s=wall, cpu_s=cpu,
+                        windows=stream.windows if stream else None)
+    summary.update(_detach_fields(status, summary, stream))
+    manifest.update({"end": _now(), "status": status, "reason": reason})
+    _record_end(out, summary, manifest, error)
     if error is not None:
         raise error
-    if stream.status == "failed":
+    if status == "failed":
         raise SimulationFailed(f"the simulation stopped itself at t = {stream.t:g}: "
-                               f"{stream.reason}", out / LOG_FILE)
+                               f"{reason}", out / LOG_FILE)
     return Run(out)
+
+
+def _disk_full_if_no_room(exc: EvolverError, out: Path) -> EvolverError:
+    """Evolver's own failure on a full disk (it could not write a dump) says so."""
+    if not isinstance(exc, EvolverRuntimeError) or not _no_room(out):
+        return exc
+    err = OutputWriteError(f"disk full: no space left in {out} and Evolver stopped ({exc}); "
+                           "free space, then `evolver-wrap resume RUN_DIR` continues from the "
+                           "last complete dump", exc.log, disk_full=True)
+    err.__cause__ = exc
+    return err
+
+
+def _no_room(out: Path) -> bool:
+    """Less free space than a dump needs (the reserve is still held)."""
+    try:
+        st = os.statvfs(out)
+    except OSError:
+        return False
+    return st.f_bavail * st.f_frsize < 64 * 1024
+
+
+def _detach_fields(status: str, summary: dict[str, Any],
+                   stream: _Stream | None) -> dict[str, Any]:
+    """``t_detached`` (and how) for a detached run: the time the detachment test fired."""
+    if status != "detached":
+        return {}
+    d = stream.detach if stream else None
+    if d is None:  # a script without DETACH lines: the run stops at the test's report
+        return {"t_detached": summary.get("t_end"), "detach_test": "leading_film_vanished"}
+    return {"t_detached": d["t"], "detach_test": d["test"], "detach_gap": d["gap"],
+            "leading_film_length": d["leading_film_length"]}
+
+
+def _record_end(out: Path, summary: dict[str, Any], manifest: dict[str, Any],
+                error: BaseException | None) -> None:
+    """Write summary.json and manifest.json (the reserve has been given back)."""
+    try:
+        atomic_write_json(out / SUMMARY_FILE, summary)
+        atomic_write_json(out / MANIFEST_FILE, manifest)
+    except OSError as exc:
+        raise RunDirectoryError(
+            f"{out}: the run ended ({manifest['status']}: {manifest['reason']}) but its end "
+            f"could not be recorded ({exc.strerror or exc}); manifest.json still says "
+            "'running' and reads 'interrupted'") from (error or exc)
 
 
 def resume(run_dir: str | Path, *, t_max: float | None = None, progress: bool | None = None,
            command: list[str] | None = None) -> Run:
     """Continue a dynamic run from its last periodic dump (after a kill, a timeout, an
-    interruption, or with a larger ``t_max``). The dump carries the whole state of the
-    Evolver script, so the result is that of an uninterrupted run. Time-series rows after
-    the dump are dropped and written again."""
+    interruption, a full disk, or with a larger ``t_max``). The dump carries the whole state
+    of the Evolver script, so the result is that of an uninterrupted run. Time-series rows
+    after the dump are dropped and written again."""
     r = Run(Path(run_dir))
     if not (r.path / MANIFEST_FILE).exists():
         raise RunDirectoryError(f"{r.path} is not a run directory (no manifest.json)")
@@ -307,24 +464,39 @@ def resume(run_dir: str | Path, *, t_max: float | None = None, progress: bool | 
         raise RunDirectoryError(f"{r.path} belongs to a run that is still going")
     if status in ("steady", "detached") and t_max is None:
         raise RunDirectoryError(f"{r.path} finished ({status}); nothing to resume")
+    manifest = r.manifest
+    with _setting_up(r.path, manifest):
+        reserve_space(r.path)
+        set_aside_partial_dumps(r.path)
+        scene, dump, t_dump, prev = _prepare_resume(r, scene, t_max, status, manifest, command)
+    binary = find_binary(scene.numerics.precision)
+    return _execute(r.path, scene, manifest, binary, str(dump.relative_to(r.path)),
+                    RESUME_SCRIPT, progress, append=True,
+                    wall_before=prev.get("wall_s") or 0.0, cpu_before=prev.get("cpu_s") or 0.0)
+
+
+def _prepare_resume(r: Run, scene: Scene, t_max: float | None, status: str,
+                    manifest: dict[str, Any], command: list[str] | None
+                    ) -> tuple[Scene, Path, float, dict[str, Any]]:
+    """Rewrite the run directory for a resume: scene (new t_max), time series cut at the
+    dump, resume.cmd, manifest. Returns the scene, the dump, its time, the old summary."""
+    dumps = [(t, p) for t, p in r.dumps() if not p.name.startswith("final")]
+    if not dumps:
+        release_space(r.path)
+        raise RunDirectoryError(f"{r.path}: no dump to resume from (the run died before its "
+                                "first one); run it again instead")
     if t_max is not None:
         scene = scene.with_overrides({"numerics.t_max": t_max})
         atomic_write_text(r.path / SCENE_FILE, scene.to_toml())
-    dumps = [(t, p) for t, p in r.dumps() if not p.name.startswith("final")]
-    if not dumps:
-        raise RunDirectoryError(f"{r.path}: no dump to resume from (the run died before its "
-                                "first one); run it again instead")
     t_dump, dump = dumps[-1]
-    binary = find_binary(scene.numerics.precision)
     ts_path = r.path / TIMESERIES_FILE
     ts = read_timeseries(ts_path)
     if not ts.empty:
         atomic_write_text(ts_path, ts[ts["t"] <= t_dump + 1e-12].to_csv(index=False))
     for p in (r.path / DUMP_DIR).glob("final_*.dmp"):
         p.unlink()
-    (r.path / RESUME_SCRIPT).write_text(render_resume(scene, dump.relative_to(r.path),
-                                                      t_dump, list(ts.columns)))
-    manifest = r.manifest
+    atomic_write_text(r.path / RESUME_SCRIPT, render_resume(scene, dump.relative_to(r.path),
+                                                            t_dump, list(ts.columns)))
     prev = r.summary
     manifest.setdefault("resumes", []).append(
         {"from_dump": str(dump.relative_to(r.path)), "t": t_dump, "previous_status": status,
@@ -332,9 +504,7 @@ def resume(run_dir: str | Path, *, t_max: float | None = None, progress: bool | 
     manifest.update({"status": "running", "wrapper_pid": os.getpid(),
                      "host": os.uname().nodename, "end": None, "scene_hash": scene.hash()})
     atomic_write_json(r.path / MANIFEST_FILE, manifest)
-    return _execute(r.path, scene, manifest, binary, str(dump.relative_to(r.path)),
-                    RESUME_SCRIPT, progress, append=True,
-                    wall_before=prev.get("wall_s") or 0.0, cpu_before=prev.get("cpu_s") or 0.0)
+    return scene, dump, t_dump, prev
 
 
 def _record_pid(out: Path, manifest: dict[str, Any], pid: int) -> None:
