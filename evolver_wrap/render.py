@@ -32,7 +32,7 @@ DYNAMIC_VERTEX_REALS = ["fx", "fy", "cx", "cy", "lsum", "nx", "ny", "ww", "kn", 
                         "wpsi"]
 
 #: ... and those of the semi-implicit step (numerics.method = "implicit").
-IMPLICIT_VERTEX_REALS = ["iu", "iz"]
+IMPLICIT_VERTEX_REALS = ["iu", "iz", "itau"]
 #: Points per film the implicit solve can hold (its work arrays).
 IMPLICIT_MAX_POINTS = 20000
 

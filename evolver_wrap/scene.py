@@ -40,6 +40,23 @@ class SceneError(ValueError):
 PRECISIONS = ("d", "ld", "q")
 CORNER_RULES = ("paper", "extrapolated")
 METHODS = ("explicit", "implicit")
+#: Largest step of the implicit method: a point moves at most this fraction of the shortest
+#: segment per step (dt * max(V_d, 1) <= IMPLICIT_MOTION_COEFF * segment_min).
+IMPLICIT_MOTION_COEFF = 0.5
+
+#: Named numerical protocols (bench/README.md measures them). Each sets these keys; every
+#: other numerics key keeps its default (t_max, the paper's steady-state rule, ...).
+PRESETS: dict[str, dict[str, Any]] = {
+    # the paper's: explicit Euler, dt 1e-5, segments 0.005-0.015
+    "paper": {"method": "explicit", "dt": 1e-5, "segment_min": 0.005, "segment_max": 0.015,
+              "implicit_theta": 0.5},
+    # the same mesh, Crank-Nicolson curvature, 40x the step
+    "fast": {"method": "implicit", "dt": 4e-4, "segment_min": 0.005, "segment_max": 0.015,
+             "implicit_theta": 0.5},
+    # half the segments (half the spatial error), implicit
+    "fine": {"method": "implicit", "dt": 2e-4, "segment_min": 0.0025, "segment_max": 0.0075,
+             "implicit_theta": 0.5},
+}
 #: Explicit stability limit of the film step: dt <= STABILITY_COEFF * segment_min**2
 #: (diffusion-like: l^2 / (2 gamma) for film tension 1; measured: 0.4 and 0.6 stable,
 #: 0.8 zig-zags).
@@ -80,6 +97,9 @@ class Numerics:
     dt: float = 1e-5  #: time step
     segment_min: float = 0.005  #: shortest allowed film segment
     segment_max: float = 0.015  #: longest allowed film segment
+    #: longest segment at a junction, border corner or wall contact (0 = segment_max); the
+    #: corner rules' error scales with it
+    end_segment_max: float = 0.0
     precision: str = "d"  #: Evolver build: d (double), ld (long double), q (quad)
     t_max: float = 5.0  #: the run stops with status t_max at this time
     steady_tol: float = 2e-3  #: relative change of height and P_d over a window
@@ -98,7 +118,13 @@ class Numerics:
     #: "explicit": explicit Euler step (the paper's; dt below the stability limit);
     #: "implicit": curvature semi-implicit along each film (stable far beyond it)
     method: str = "explicit"
+    #: weight of the end-of-step curvature in the implicit step: 1 backward Euler, 0.5
+    #: Crank-Nicolson (second order in dt)
+    implicit_theta: float = 0.5
     timeout_s: float = 3600.0  #: wall-clock limit of the Evolver process
+    #: the named protocol the values above started from (see PRESETS); keys set beside it
+    #: in a scene file override the preset's
+    preset: str = "paper"
 
     @property
     def report_every(self) -> int:
@@ -107,6 +133,10 @@ class Numerics:
     @property
     def dump_every(self) -> int:
         return max(1, round(self.dump_interval / self.dt))
+
+    @property
+    def end_segment_limit(self) -> float:
+        return self.end_segment_max if self.end_segment_max > 0 else self.segment_max
 
     @property
     def detach_threshold(self) -> float:
@@ -171,6 +201,8 @@ class Scene:
                     f"{source}: unknown key(s) {sorted(f'{name}.{b}' for b in bad)}; "
                     f"allowed in [{name}]: {sorted(allowed)}"
                 )
+            if name == "numerics":
+                values = _with_preset(values, source)
             kwargs = {k: _coerce(f"{name}.{k}", v, allowed[k].type) for k, v in values.items()}
             parts[name] = kind(**kwargs)
         if "drive" not in parts:
@@ -211,6 +243,12 @@ class Scene:
                 data["drive"] = dataclasses.asdict(Drive())
             if section == "plateau_borders" and section not in data:
                 data[section] = dataclasses.asdict(PlateauBorders())
+            if dotted == "numerics.preset":
+                # a new protocol: numerics start again from that preset
+                data["numerics"] = {"preset": value, **{
+                    k.split(".")[1]: v for k, v in overrides.items()
+                    if k.startswith("numerics.") and k != dotted}}
+                continue
             data.setdefault(section, {})[key] = value
         return Scene.from_dict(data, source="overrides")
 
@@ -256,9 +294,21 @@ class Scene:
         _check("numerics.segment_max", n.segment_max,
                n.segment_min * 2 <= n.segment_max <= 0.2 * h,
                f"in [2*segment_min = {2 * n.segment_min:g}, {0.2 * h:g}]")
+        _check("numerics.end_segment_max", n.end_segment_max,
+               n.end_segment_max == 0 or 2 * n.segment_min <= n.end_segment_max <= n.segment_max,
+               f"0 (= segment_max) or in [2*segment_min = {2 * n.segment_min:g}, segment_max = "
+               f"{n.segment_max:g}]")
         _choice("numerics.corner_rule", n.corner_rule, CORNER_RULES)
         _choice("numerics.precision", n.precision, PRECISIONS)
         _choice("numerics.method", n.method, METHODS)
+        _check("numerics.implicit_theta", n.implicit_theta, 0.5 <= n.implicit_theta <= 1,
+               "in [0.5, 1] (0.5 Crank-Nicolson, 1 backward Euler)")
+        if n.method == "implicit" and self.drive is not None:
+            v = max(self.drive.velocity, 1.0)
+            top = IMPLICIT_MOTION_COEFF * n.segment_min / v
+            _check("numerics.dt", n.dt, n.dt <= top,
+                   f"<= {IMPLICIT_MOTION_COEFF:g} * segment_min / max(V_d, 1) = {top:.3g} for "
+                   f"the implicit method (a point moves at most half a segment per step)")
         limit = STABILITY_COEFF * n.segment_min**2
         _check("numerics.dt", n.dt, n.method != "explicit" or n.dt <= limit,
                f"<= the explicit stability limit {STABILITY_COEFF:g} * segment_min^2 = "
@@ -289,6 +339,15 @@ class Scene:
 def n_seg_ok(radius: float, segment_max: float) -> bool:
     """A border side (about a sixth of a circle of the border radius) gets >= 2 segments."""
     return segment_max <= radius * math.pi / 6.0
+
+
+def _with_preset(values: dict[str, Any], source: str) -> dict[str, Any]:
+    """Numerics keys of a scene file on top of its preset's (default: the default preset)."""
+    name = values.get("preset", Numerics.preset)
+    if name not in PRESETS:
+        raise SceneError(f"{source}: numerics.preset = {name!r}: allowed values are "
+                         f"{list(PRESETS)}")
+    return {**PRESETS[name], **values, "preset": name}
 
 
 def _choice(key: str, value: Any, allowed: tuple[str, ...]) -> None:

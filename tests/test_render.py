@@ -39,3 +39,13 @@ def test_scene_values_reach_the_script():
     r = render(s)
     assert "dt := 1.2e-05" in r.script or "dt := 1.2000000000000002e-05" in r.script
     assert "drive_velocity := 3.25" in r.script
+
+
+def test_only_an_implicit_scene_renders_the_implicit_solve():
+    explicit = render(DEFAULT_SCENE)
+    implicit = render(DEFAULT_SCENE.with_overrides({"numerics.preset": "fast"}))
+    for marker in ("implicit_response", "tri_b", "nxtv", "itau"):
+        assert marker not in explicit.script + explicit.datafile, marker
+        assert marker in implicit.script + implicit.datafile, marker
+    assert "//   - implicit" in implicit.script
+    assert "implicit_theta := 0.5" in implicit.script

@@ -67,3 +67,46 @@ def test_malformed_toml(tmp_path):
     p.write_text("[lens\narea = ")
     with pytest.raises(SceneError, match="not valid TOML"):
         Scene.from_toml(p)
+
+
+def test_presets_name_the_protocol_and_file_keys_override_them(tmp_path):
+    from evolver_wrap.scene import PRESETS
+
+    fast = DEFAULT_SCENE.with_overrides({"numerics.preset": "fast"})
+    assert fast.numerics.preset == "fast"
+    for key, value in PRESETS["fast"].items():
+        assert getattr(fast.numerics, key) == value
+    # back to the paper's protocol by name
+    paper = fast.with_overrides({"numerics.preset": "paper"})
+    assert paper.numerics == DEFAULT_SCENE.with_overrides({"numerics.preset": "paper"}).numerics
+    assert paper.numerics.method == "explicit" and paper.numerics.dt == 1e-5
+    # a key beside the preset in a scene file wins over the preset's value
+    p = tmp_path / "s.toml"
+    p.write_text('[drive]\nvelocity = 2.0\n[numerics]\npreset = "fine"\ndt = 1e-4\n')
+    s = Scene.from_toml(p)
+    assert s.numerics.dt == 1e-4 and s.numerics.segment_min == PRESETS["fine"]["segment_min"]
+    # and the written scene reads back to itself
+    p.write_text(s.to_toml())
+    assert Scene.from_toml(p) == s
+
+
+@pytest.mark.parametrize("overrides, words", [
+    ({"numerics.preset": "quick"}, ["numerics.preset", "paper", "fast", "fine"]),
+    ({"numerics.method": "rk4"}, ["numerics.method", "explicit", "implicit"]),
+    ({"numerics.method": "implicit", "numerics.implicit_theta": 0.3},
+     ["numerics.implicit_theta", "[0.5, 1]"]),
+    # the implicit step may exceed the explicit limit, but not move a point half a segment
+    ({"numerics.method": "implicit", "numerics.dt": 2e-3}, ["numerics.dt", "0.00125"]),
+])
+def test_method_and_preset_errors_name_key_and_allowed_values(overrides, words):
+    with pytest.raises(SceneError) as err:
+        DEFAULT_SCENE.with_overrides(overrides)
+    for w in words:
+        assert w in str(err.value)
+
+
+def test_implicit_step_may_exceed_the_explicit_limit():
+    s = DEFAULT_SCENE.with_overrides({"numerics.method": "implicit", "numerics.dt": 4e-4})
+    assert s.numerics.dt > 0.5 * s.numerics.segment_min ** 2
+    with pytest.raises(SceneError, match="explicit stability limit"):
+        s.with_overrides({"numerics.method": "explicit"})
