@@ -78,7 +78,7 @@ def effect_blocks(scene: Scene) -> list[str]:
 
 
 def build_mesh(scene: Scene) -> Mesh:
-    seg = 0.5 * (scene.numerics.segment_min + scene.numerics.segment_max)
+    seg = 0.5 * (scene.numerics.interior_segment_limit + scene.numerics.segment_max)
     if scene.wet:
         pb = scene.plateau_borders
         return wet_lens_mesh(scene.lens.area, scene.channel.width, seg, pb.area_ratio,

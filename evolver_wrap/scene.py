@@ -47,16 +47,19 @@ IMPLICIT_MOTION_COEFF = 0.5
 #: Named numerical protocols (bench/README.md measures them). Each sets these keys; every
 #: other numerics key keeps its default (t_max, the paper's steady-state rule, ...).
 PRESETS: dict[str, dict[str, Any]] = {
-    # the paper's: explicit Euler, dt 1e-5, segments 0.005-0.015
+    # the paper's: explicit Euler, dt 1e-5, uniform segments 0.005-0.015
     "paper": {"method": "explicit", "dt": 1e-5, "segment_min": 0.005, "segment_max": 0.015,
-              "implicit_theta": 0.5},
-    # the same mesh, Crank-Nicolson curvature, 40x the step
-    "fast": {"method": "implicit", "dt": 4e-4, "segment_min": 0.005, "segment_max": 0.015,
-             "implicit_theta": 0.5},
-    # half the segments (half the spatial error), implicit
-    "fine": {"method": "implicit", "dt": 2e-4, "segment_min": 0.0025, "segment_max": 0.0075,
-             "implicit_theta": 0.5},
+              "end_segment_max": 0.0, "interior_segment_min": 0.0, "implicit_theta": 0.5},
+    # Crank-Nicolson curvature at 40x the paper's step on a graded mesh (segments 0.004-0.008
+    # at corners and walls, 0.006-0.012 between): the paper's accuracy or better at ~1/20 of
+    # its CPU (bench/protocols.py)
+    "fast": {"method": "implicit", "dt": 4e-4, "segment_min": 0.004, "segment_max": 0.012,
+             "end_segment_max": 0.008, "interior_segment_min": 0.006, "implicit_theta": 0.5},
+    # the fast mesh halved and dt quartered: about half the spatial error
+    "fine": {"method": "implicit", "dt": 1e-4, "segment_min": 0.002, "segment_max": 0.006,
+             "end_segment_max": 0.004, "interior_segment_min": 0.003, "implicit_theta": 0.5},
 }
+
 #: Explicit stability limit of the film step: dt <= STABILITY_COEFF * segment_min**2
 #: (diffusion-like: l^2 / (2 gamma) for film tension 1; measured: 0.4 and 0.6 stable,
 #: 0.8 zig-zags).
@@ -97,9 +100,12 @@ class Numerics:
     dt: float = 1e-5  #: time step
     segment_min: float = 0.005  #: shortest allowed film segment
     segment_max: float = 0.015  #: longest allowed film segment
-    #: longest segment at a junction, border corner or wall contact (0 = segment_max); the
-    #: corner rules' error scales with it
+    #: longest segment at a junction, border corner or wall contact, used within
+    #: [2*segment_min, segment_max] (0 = segment_max); the corner rules' error scales with it
     end_segment_max: float = 0.0
+    #: shortest segment between two film points, used within [segment_min, segment_max/2]
+    #: (0 = segment_min): with end_segment_max, a graded mesh, fine at the corners
+    interior_segment_min: float = 0.0
     precision: str = "d"  #: Evolver build: d (double), ld (long double), q (quad)
     t_max: float = 5.0  #: the run stops with status t_max at this time
     steady_tol: float = 2e-3  #: relative change of height and P_d over a window
@@ -136,7 +142,15 @@ class Numerics:
 
     @property
     def end_segment_limit(self) -> float:
-        return self.end_segment_max if self.end_segment_max > 0 else self.segment_max
+        """end_segment_max within [2 segment_min, segment_max] (0: segment_max)."""
+        if self.end_segment_max <= 0:
+            return self.segment_max
+        return min(max(self.end_segment_max, 2 * self.segment_min), self.segment_max)
+
+    @property
+    def interior_segment_limit(self) -> float:
+        """interior_segment_min within [segment_min, segment_max / 2] (0: segment_min)."""
+        return min(max(self.interior_segment_min, self.segment_min), self.segment_max / 2)
 
     @property
     def detach_threshold(self) -> float:
@@ -294,10 +308,10 @@ class Scene:
         _check("numerics.segment_max", n.segment_max,
                n.segment_min * 2 <= n.segment_max <= 0.2 * h,
                f"in [2*segment_min = {2 * n.segment_min:g}, {0.2 * h:g}]")
-        _check("numerics.end_segment_max", n.end_segment_max,
-               n.end_segment_max == 0 or 2 * n.segment_min <= n.end_segment_max <= n.segment_max,
-               f"0 (= segment_max) or in [2*segment_min = {2 * n.segment_min:g}, segment_max = "
-               f"{n.segment_max:g}]")
+        for key in ("end_segment_max", "interior_segment_min"):
+            value = getattr(n, key)
+            _check(f"numerics.{key}", value, value >= 0 and math.isfinite(value),
+                   ">= 0 (0 = off)")
         _choice("numerics.corner_rule", n.corner_rule, CORNER_RULES)
         _choice("numerics.precision", n.precision, PRECISIONS)
         _choice("numerics.method", n.method, METHODS)
