@@ -10,7 +10,7 @@ from pathlib import Path
 from . import __version__
 from .evolver import EvolverError
 from .run import Run, RunDirectoryError
-from .scene import DEFAULT_SCENE, Scene, SceneError, parse_override
+from .scene import DEFAULT_SCENE, PRESETS, Scene, SceneError, parse_override
 
 
 def load_scene(path: str | None, overrides: list[str]) -> Scene:
@@ -24,7 +24,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     from .plots import plot_run
     from .run import run
 
-    scene = load_scene(args.scene, args.set)
+    preset = [f"numerics.preset={args.preset}"] if args.preset else []
+    scene = load_scene(args.scene, preset + args.set)
     out = Path(args.out) if args.out else Path("runs") / f"lens-{scene.hash()}"
     r = run(scene, out, overwrite=args.force, progress=None if not args.quiet else False,
             command=sys.argv)
@@ -115,6 +116,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--out", help="run directory (default runs/lens-<scene hash>)")
     r.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
                    help="override a scene value, e.g. --set drive.velocity=2.5")
+    r.add_argument("--preset", choices=sorted(PRESETS),
+                   help="numerical protocol (default: the scene's, else fast); paper = the "
+                        "paper's explicit dt 1e-5, segments 0.005-0.015")
     r.add_argument("--force", action="store_true", help="replace an existing run directory")
     r.add_argument("--no-plot", action="store_true", help="do not write the PNG pictures")
     r.add_argument("--quiet", action="store_true", help="no progress bar or messages")

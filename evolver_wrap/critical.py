@@ -40,7 +40,7 @@ import numpy as np
 
 from . import theory
 from .files import atomic_write_json
-from .scene import Scene, SceneError
+from .scene import Scene, SceneError, max_implicit_dt
 from .sweep import Point, point_name, run_points
 
 CRITICAL_FILE = "critical.json"
@@ -149,6 +149,10 @@ class _Search:
             params: dict[str, Any] = {"drive.velocity": v}
             if t_max is not None:
                 params["numerics.t_max"] = t_max
+            n = self.scene.numerics
+            if n.method == "implicit" and n.dt > max_implicit_dt(n.segment_min, v):
+                # fast lenses: the implicit step shrinks to its limit at this velocity
+                params["numerics.dt"] = max_implicit_dt(n.segment_min, v)
             scene = self.scene.with_overrides(params)
             if self.warm_start:
                 warm_start_source(scene, self.trials, v)  # no-op hook: always a cold start

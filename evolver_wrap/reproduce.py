@@ -27,7 +27,8 @@ from .sweep import Point, run_points  # noqa: E402
 #: The paper's standard wet case: A_b 0.205, A_PB/A_b 0.01, theta 0.18, V_d 2.
 WET = {"plateau_borders.area_ratio": 0.01, "plateau_borders.contact_angle": 0.18}
 STANDARD_WET = DEFAULT_SCENE.with_overrides(WET)
-QUICK = {"numerics.segment_min": 0.01, "numerics.segment_max": 0.03, "numerics.dt": 2e-5,
+QUICK = {"numerics.preset": "paper", "numerics.segment_min": 0.01,
+         "numerics.segment_max": 0.03, "numerics.dt": 2e-5,
          "numerics.t_max": 0.15, "numerics.dump_interval": 0.05}
 #: Time-series figures run this long at most (the paper's Figs. 4-6 show the approach).
 SERIES_T_MAX = 2.5

@@ -44,8 +44,10 @@ METHODS = ("explicit", "implicit")
 #: segment per step (dt * max(V_d, 1) <= IMPLICIT_MOTION_COEFF * segment_min).
 IMPLICIT_MOTION_COEFF = 0.5
 
-#: Named numerical protocols (bench/README.md measures them). Each sets these keys; every
-#: other numerics key keeps its default (t_max, the paper's steady-state rule, ...).
+#: Named numerical protocols (bench/protocols.py measures them). Each sets these keys; every
+#: other numerics key keeps its default (t_max, the paper's steady-state rule, ...). The
+#: Numerics defaults are DEFAULT_PRESET's.
+DEFAULT_PRESET = "fast"
 PRESETS: dict[str, dict[str, Any]] = {
     # the paper's: explicit Euler, dt 1e-5, uniform segments 0.005-0.015
     "paper": {"method": "explicit", "dt": 1e-5, "segment_min": 0.005, "segment_max": 0.015,
@@ -95,17 +97,18 @@ class PlateauBorders:
 
 @dataclass(frozen=True)
 class Numerics:
-    """Numerical protocol. Defaults are the paper's (dt 1e-5, segments 0.005-0.015)."""
+    """Numerical protocol. Defaults are the ``fast`` preset's (see PRESETS); the paper's is
+    ``preset = "paper"`` (explicit, dt 1e-5, segments 0.005-0.015)."""
 
-    dt: float = 1e-5  #: time step
-    segment_min: float = 0.005  #: shortest allowed film segment
-    segment_max: float = 0.015  #: longest allowed film segment
+    dt: float = 4e-4  #: time step
+    segment_min: float = 0.004  #: shortest allowed film segment
+    segment_max: float = 0.012  #: longest allowed film segment
     #: longest segment at a junction, border corner or wall contact, used within
     #: [2*segment_min, segment_max] (0 = segment_max); the corner rules' error scales with it
-    end_segment_max: float = 0.0
+    end_segment_max: float = 0.008
     #: shortest segment between two film points, used within [segment_min, segment_max/2]
     #: (0 = segment_min): with end_segment_max, a graded mesh, fine at the corners
-    interior_segment_min: float = 0.0
+    interior_segment_min: float = 0.006
     precision: str = "d"  #: Evolver build: d (double), ld (long double), q (quad)
     t_max: float = 5.0  #: the run stops with status t_max at this time
     steady_tol: float = 2e-3  #: relative change of height and P_d over a window
@@ -123,14 +126,14 @@ class Numerics:
     corner_rule: str = "paper"
     #: "explicit": explicit Euler step (the paper's; dt below the stability limit);
     #: "implicit": curvature semi-implicit along each film (stable far beyond it)
-    method: str = "explicit"
+    method: str = "implicit"
     #: weight of the end-of-step curvature in the implicit step: 1 backward Euler, 0.5
     #: Crank-Nicolson (second order in dt)
     implicit_theta: float = 0.5
     timeout_s: float = 3600.0  #: wall-clock limit of the Evolver process
     #: the named protocol the values above started from (see PRESETS); keys set beside it
     #: in a scene file override the preset's
-    preset: str = "paper"
+    preset: str = "fast"
 
     @property
     def report_every(self) -> int:
@@ -318,8 +321,7 @@ class Scene:
         _check("numerics.implicit_theta", n.implicit_theta, 0.5 <= n.implicit_theta <= 1,
                "in [0.5, 1] (0.5 Crank-Nicolson, 1 backward Euler)")
         if n.method == "implicit" and self.drive is not None:
-            v = max(self.drive.velocity, 1.0)
-            top = IMPLICIT_MOTION_COEFF * n.segment_min / v
+            top = max_implicit_dt(n.segment_min, self.drive.velocity)
             _check("numerics.dt", n.dt, n.dt <= top,
                    f"<= {IMPLICIT_MOTION_COEFF:g} * segment_min / max(V_d, 1) = {top:.3g} for "
                    f"the implicit method (a point moves at most half a segment per step)")
@@ -353,6 +355,11 @@ class Scene:
 def n_seg_ok(radius: float, segment_max: float) -> bool:
     """A border side (about a sixth of a circle of the border radius) gets >= 2 segments."""
     return segment_max <= radius * math.pi / 6.0
+
+
+def max_implicit_dt(segment_min: float, velocity: float) -> float:
+    """Largest step of the implicit method at a driving velocity (see IMPLICIT_MOTION_COEFF)."""
+    return IMPLICIT_MOTION_COEFF * segment_min / max(velocity, 1.0)
 
 
 def _with_preset(values: dict[str, Any], source: str) -> dict[str, Any]:

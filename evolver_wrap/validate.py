@@ -18,9 +18,10 @@ from .files import atomic_write_text
 from .scene import DEFAULT_SCENE, Scene, parse_override
 from .sweep import Point, run_points
 
-#: Coarse numerics for a smoke check (segments twice the paper's, dt at the stability limit).
-QUICK_NUMERICS = {"numerics.segment_min": 0.01, "numerics.segment_max": 0.03,
-                  "numerics.dt": 2e-5, "numerics.t_max": 3.0}
+#: Coarse numerics for a smoke check (the paper's explicit scheme, segments twice the
+#: paper's, dt at the stability limit).
+QUICK_NUMERICS = {"numerics.preset": "paper", "numerics.segment_min": 0.01,
+                  "numerics.segment_max": 0.03, "numerics.dt": 2e-5, "numerics.t_max": 3.0}
 
 
 def velocity_grid(area: float, n: int, fraction: float) -> np.ndarray:

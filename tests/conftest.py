@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from evolver_wrap.scene import Numerics, Scene
+from evolver_wrap.scene import PRESETS, Numerics, Scene
 
 FIXTURES = Path(__file__).parent / "fixtures"
 
@@ -26,10 +26,12 @@ def static_run(tmp_path_factory):
     return run(Scene(drive=None), tmp_path_factory.mktemp("static") / "run", progress=False)
 
 
-@pytest.fixture(scope="session")
-def steady_run(tmp_path_factory):
-    """The paper's dry lens driven at V_d = 2 from rest to its steady state (paper protocol)."""
+@pytest.fixture(scope="session", params=["paper", "fast"])
+def steady_run(request, tmp_path_factory):
+    """The paper's dry lens driven at V_d = 2 from rest to its steady state, once with the
+    paper's protocol and once with the default (fast) one: every test of it checks both."""
     from evolver_wrap.run import run
 
-    return run(Scene(numerics=Numerics(t_max=3.0)), tmp_path_factory.mktemp("steady") / "run",
+    numerics = Numerics(**{**PRESETS[request.param], "t_max": 3.0, "preset": request.param})
+    return run(Scene(numerics=numerics), tmp_path_factory.mktemp("steady") / "run",
                progress=False)

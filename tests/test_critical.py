@@ -21,7 +21,8 @@ from evolver_wrap.critical import critical_velocity_search, warm_start_source
 from evolver_wrap.files import read_json
 from evolver_wrap.scene import DEFAULT_SCENE, Scene, SceneError
 
-CHEAP = {"numerics.segment_min": 0.01, "numerics.segment_max": 0.03, "numerics.dt": 2e-5}
+CHEAP = {"numerics.preset": "paper", "numerics.segment_min": 0.01,
+         "numerics.segment_max": 0.03, "numerics.dt": 2e-5}
 #: Velocity error of the coarse runs near the fold (theory V at the simulated steady height,
 #: minus V_d): 0.1 % at V_d = 3.9 and 3.95, 0.7 % at 4.0 (see the report in docs/sweeps.md).
 COARSE_ERROR = 0.01

@@ -28,7 +28,8 @@ from evolver_wrap.scene import DEFAULT_SCENE
 
 #: Cheap numerics and a dump every 0.02: the directory grows by ~60 kB per dump.
 SCENE = DEFAULT_SCENE.with_overrides({
-    "numerics.segment_min": 0.01, "numerics.segment_max": 0.03, "numerics.dt": 4e-5,
+    "numerics.preset": "paper", "numerics.segment_min": 0.01, "numerics.segment_max": 0.03,
+    "numerics.dt": 4e-5,
     "numerics.dump_interval": 0.02, "numerics.minimise_steps": 50,
     "numerics.minimise_rounds": 2})
 T_REF, T_MAX = 0.1, 0.4

@@ -42,7 +42,7 @@ def test_scene_values_reach_the_script():
 
 
 def test_only_an_implicit_scene_renders_the_implicit_solve():
-    explicit = render(DEFAULT_SCENE)
+    explicit = render(DEFAULT_SCENE.with_overrides({"numerics.preset": "paper"}))
     implicit = render(DEFAULT_SCENE.with_overrides({"numerics.preset": "fast"}))
     for marker in ("implicit_response", "tri_c", "nxtv", "itau"):
         assert marker not in explicit.script + explicit.datafile, marker

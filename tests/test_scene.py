@@ -96,7 +96,7 @@ def test_presets_name_the_protocol_and_file_keys_override_them(tmp_path):
     ({"numerics.method": "implicit", "numerics.implicit_theta": 0.3},
      ["numerics.implicit_theta", "[0.5, 1]"]),
     # the implicit step may exceed the explicit limit, but not move a point half a segment
-    ({"numerics.method": "implicit", "numerics.dt": 2e-3}, ["numerics.dt", "0.00125"]),
+    ({"numerics.method": "implicit", "numerics.dt": 2e-3}, ["numerics.dt", "= 0.001 for the"]),
 ])
 def test_method_and_preset_errors_name_key_and_allowed_values(overrides, words):
     with pytest.raises(SceneError) as err:
@@ -110,3 +110,12 @@ def test_implicit_step_may_exceed_the_explicit_limit():
     assert s.numerics.dt > 0.5 * s.numerics.segment_min ** 2
     with pytest.raises(SceneError, match="explicit stability limit"):
         s.with_overrides({"numerics.method": "explicit"})
+
+
+def test_the_defaults_are_the_default_preset():
+    from evolver_wrap.scene import DEFAULT_PRESET, PRESETS, Numerics
+
+    n = Numerics()
+    assert n.preset == DEFAULT_PRESET
+    for key, value in PRESETS[DEFAULT_PRESET].items():
+        assert getattr(n, key) == value, key

@@ -21,7 +21,8 @@ def test_out_of_range_values_are_refused_naming_the_key(area, velocity, dt):
     o = {"lens.area": area, "drive.velocity": velocity, "numerics.dt": dt}
     area_ok = 0 < area < 0.95 * LENS_AREA_COEFF
     v_ok = 0 <= velocity <= 100
-    dt_ok = 0 < dt <= 0.5 * DEFAULT_SCENE.numerics.segment_min**2
+    # the default method is implicit: a point may move at most half a segment per step
+    dt_ok = 0 < dt <= min(1e-2, 0.5 * DEFAULT_SCENE.numerics.segment_min / max(velocity, 1.0))
     try:
         s = DEFAULT_SCENE.with_overrides(o)
     except SceneError as exc:

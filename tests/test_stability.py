@@ -7,19 +7,24 @@ import pytest
 
 from evolver_wrap.evolver import find_binary, launch
 from evolver_wrap.render import DATAFILE, SCRIPT, render
-from evolver_wrap.scene import DEFAULT_SCENE, Numerics, Scene, SceneError
+from evolver_wrap.scene import DEFAULT_SCENE, PRESETS, Numerics, Scene, SceneError
+
+#: The explicit scheme's limit is what these tests are about: the paper's protocol.
+PAPER = DEFAULT_SCENE.with_overrides({"numerics.preset": "paper"})
+ZIGZAG = Numerics(**{**PRESETS["paper"], "segment_min": 0.01, "segment_max": 0.03, "dt": 1.2e-4,
+                     "t_max": 0.4, "preset": "paper"})
 
 
 def test_step_above_stability_limit_is_refused_with_the_limit():
     with pytest.raises(SceneError, match=r"numerics\.dt.*stability limit.*1\.25e-05"):
-        DEFAULT_SCENE.with_overrides({"numerics.dt": 2e-5})
+        PAPER.with_overrides({"numerics.dt": 2e-5})
     # the paper's protocol sits inside the limit
-    DEFAULT_SCENE.with_overrides({"numerics.dt": 1e-5}).validate()
+    PAPER.with_overrides({"numerics.dt": 1e-5}).validate()
 
 
 def test_running_script_detects_the_zig_zag(tmp_path):
     # dt = 1.2 segment_min^2: built without validation, rendered and launched directly
-    scene = Scene(numerics=Numerics(segment_min=0.01, segment_max=0.03, dt=1.2e-4, t_max=0.4))
+    scene = Scene(numerics=ZIGZAG)
     with pytest.raises(SceneError):
         scene.validate()
     render(scene).write(tmp_path)
@@ -35,7 +40,7 @@ def test_a_run_that_stops_itself_raises_with_the_reason_and_keeps_its_files(tmp_
     from evolver_wrap.evolver import SimulationFailed
     from evolver_wrap.run import Run, _execute, prepare_directory
 
-    scene = Scene(numerics=Numerics(segment_min=0.01, segment_max=0.03, dt=1.2e-4, t_max=0.4))
+    scene = Scene(numerics=ZIGZAG)
     out = tmp_path / "r"
     prepare_directory(out, overwrite=False)
     (out / "scene.toml").write_text(scene.to_toml())

@@ -34,7 +34,8 @@ from evolver_wrap.evolver import EvolverError
 from evolver_wrap.run import Run, run
 from evolver_wrap.scene import DEFAULT_SCENE, Scene, SceneError
 
-COARSE = {"numerics.segment_min": 0.01, "numerics.segment_max": 0.03, "numerics.dt": 4e-5}
+COARSE = {"numerics.preset": "paper", "numerics.segment_min": 0.01, "numerics.segment_max": 0.03,
+          "numerics.dt": 4e-5}
 WET = {"plateau_borders.area_ratio": 0.01, "plateau_borders.contact_angle": 0.18}
 VC_DRY = theory.critical_velocity(0.205).velocity  # 4.0518
 #: wet critical velocity at COARSE numerics (measured bracket [2.625, 2.75], see above)

@@ -35,7 +35,8 @@ from evolver_wrap.sweep import (
     sweep,
 )
 
-CHEAP = {"numerics.segment_min": 0.01, "numerics.segment_max": 0.03, "numerics.dt": 2e-5,
+CHEAP = {"numerics.preset": "paper", "numerics.segment_min": 0.01,
+         "numerics.segment_max": 0.03, "numerics.dt": 2e-5,
          "numerics.t_max": 0.05}
 BASE = DEFAULT_SCENE.with_overrides(CHEAP)
 GRID = {"drive.velocity": [1.0, 2.0], "lens.area": [0.131, 0.205]}

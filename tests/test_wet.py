@@ -1,7 +1,8 @@
 """The wet lens: Plateau borders at every vertex (paper, "Numerical Method").
 
-Coarse numerics (segments 0.01-0.03, dt 2e-5) keep these runs to seconds; the rules checked
-(area budget, corner angles) are exact properties of the discrete scheme at any resolution.
+Coarse explicit numerics (segments 0.01-0.03, dt 2e-5) and the default fast protocol keep
+these runs to seconds; the rules checked (area budget, corner angles) are exact properties of
+the discrete scheme at any resolution.
 """
 
 from __future__ import annotations
@@ -18,13 +19,17 @@ from evolver_wrap.render import render
 from evolver_wrap.run import run
 from evolver_wrap.scene import DEFAULT_SCENE, Scene
 
-COARSE = {"numerics.segment_min": 0.01, "numerics.segment_max": 0.03, "numerics.dt": 2e-5}
+COARSE = {"numerics.preset": "paper", "numerics.segment_min": 0.01, "numerics.segment_max": 0.03,
+          "numerics.dt": 2e-5}
 WET = {"plateau_borders.area_ratio": 0.01, "plateau_borders.contact_angle": 0.18}
 
 
-@pytest.fixture(scope="module")
-def wet_run(tmp_path_factory):
-    scene = DEFAULT_SCENE.with_overrides({**COARSE, **WET, "numerics.t_max": 0.3,
+@pytest.fixture(scope="module", params=["paper_coarse", "fast"])
+def wet_run(request, tmp_path_factory):
+    """The driven wet lens to t = 0.3: the explicit scheme on a coarse mesh, and the default
+    (fast: implicit, graded mesh) protocol."""
+    numerics = COARSE if request.param == "paper_coarse" else {}
+    scene = DEFAULT_SCENE.with_overrides({**numerics, **WET, "numerics.t_max": 0.3,
                                           "numerics.dump_interval": 0.05})
     return run(scene, tmp_path_factory.mktemp("wet") / "run", progress=False)
 
