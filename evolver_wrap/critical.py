@@ -110,6 +110,14 @@ def theory_seed(scene: Scene) -> float | None:
         return None
 
 
+def wet_seed_factor(area_ratio: float) -> float:
+    """Rough ratio of the wet to the dry critical velocity, to centre a wet bracket.
+
+    1 - 3.4 sqrt(A_PB/A_b): 0.66 at 0.01, where runs put the wet V_c of A_b 0.205 at 2.63-2.75
+    against the dry 4.05 (docs/stability.md). Only a seed: the bracket widens as needed."""
+    return max(0.3, 1.0 - 3.4 * area_ratio**0.5)
+
+
 def warm_start_source(scene: Scene, trials: Sequence[Trial], velocity: float) -> Path | None:
     """Hook: the run directory a run at ``velocity`` should start from, or None (cold).
 
@@ -224,6 +232,8 @@ def critical_velocity_search(scene: Scene, tol: float = 0.01,
     vc = theory_seed(scene)
     if v_lo is None or v_hi is None:
         centre = vc if vc is not None else (v_lo or v_hi)
+        if vc is not None and scene.wet:
+            centre = vc * wet_seed_factor(scene.plateau_borders.area_ratio)
         if centre is None:
             raise CriticalSearchError("no theory seed for this scene: give v_lo and v_hi")
         v_lo = centre * (1 - bracket) if v_lo is None else v_lo
@@ -233,7 +243,8 @@ def critical_velocity_search(scene: Scene, tol: float = 0.01,
     lo, hi = _round(v_lo), _round(v_hi)
     s = _Search(scene, out, extend, workers, scheduler, cluster, progress, warm_start)
     meta = {"scene": scene.to_dict(), "scene_hash": scene.hash(), "tol": tol,
-            "seed": {"theory_velocity": vc, "source": "dry-limit theory (theory.critical_velocity)",
+            "seed": {"theory_velocity": vc, "source": "dry-limit theory (theory.critical_velocity)"
+                     + (" x wet_seed_factor" if scene.wet else ""),
                      "wet_scene": bool(getattr(scene, "wet", False)), "v_lo": lo, "v_hi": hi,
                      "bracket": bracket},
             "extend": extend, "workers": workers,

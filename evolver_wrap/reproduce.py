@@ -222,10 +222,11 @@ def fig8(out: Path, quick: bool = False, workers: int | None = None) -> list[Pat
     from .critical import critical_velocity_search
 
     d = out / "fig8"
-    areas = AREAS[1:3] if quick else AREAS
+    # quick: one lens, dry and one wet ratio, a 10 % bracket at the default numerics
+    areas = AREAS[2:3] if quick else AREAS
     ratios = (0.0, 0.01) if quick else (0.0, 0.005, 0.01, 0.02)
     tol = 0.1 if quick else 0.02
-    extra = {**QUICK, "numerics.t_max": 1.0} if quick else {"numerics.t_max": 6.0}
+    extra = {"numerics.t_max": 3.0} if quick else {"numerics.t_max": 6.0}
     rows = []
     for ratio in ratios:
         for area in areas:

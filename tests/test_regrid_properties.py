@@ -14,21 +14,27 @@ from evolver_wrap.scene import DEFAULT_SCENE, SceneError
 CORNERS = {"dry": {1: 1, 2: 3}, "wet": {1: 3, 2: 6, 4: 3}}
 
 
-@settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow,
+@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow,
                                                                 HealthCheck.function_scoped_fixture])
 @given(area=st.floats(0.074, 0.295), velocity=st.floats(0.5, 3.0),
-       ratio=st.sampled_from([0.0, 0.005, 0.01, 0.02]), theta=st.floats(0.11, 0.43))
+       ratio=st.sampled_from([0.0, 0.005, 0.01, 0.02]), theta=st.floats(0.11, 0.43),
+       preset=st.sampled_from(["paper", "fast"]))
 def test_regridding_keeps_corners_and_segment_range(tmp_path_factory, area, velocity, ratio,
-                                                     theta):
-    o = {"lens.area": area, "drive.velocity": velocity, "numerics.segment_min": 0.01,
-         "numerics.segment_max": 0.03, "numerics.dt": 4e-5, "numerics.t_max": 0.06,
-         "numerics.dump_interval": 0.02, "numerics.minimise_rounds": 3}
+                                                     theta, preset):
+    # paper: the explicit scheme on a coarse uniform mesh; fast: the default graded mesh
+    o = {"lens.area": area, "drive.velocity": velocity, "numerics.t_max": 0.06,
+         "numerics.dump_interval": 0.02, "numerics.minimise_rounds": 3,
+         "numerics.preset": preset}
+    if preset == "paper":
+        o.update({"numerics.segment_min": 0.01, "numerics.segment_max": 0.03,
+                  "numerics.dt": 4e-5})
     if ratio:
         o.update({"plateau_borders.area_ratio": ratio, "plateau_borders.contact_angle": theta})
     try:
         scene = DEFAULT_SCENE.with_overrides(o)
     except SceneError:
         return  # borders that do not fit this lens or mesh: refused, nothing to regrid
+    n = scene.numerics
     r = run(scene, tmp_path_factory.mktemp("rg") / "r", progress=False)
     assert r.summary["status"] in ("t_max", "detached"), r.summary
     expected = CORNERS["wet" if scene.wet else "dry"]
@@ -37,6 +43,13 @@ def test_regridding_keeps_corners_and_segment_range(tmp_path_factory, area, velo
         kinds = d.vertices["vkind"].value_counts().to_dict()
         for kind, count in expected.items():
             assert kinds.get(kind, 0) == count, (p.name, kinds)
-        lengths = edge_lengths(d)[d.edges["film"] > 0]
-        assert np.all(lengths > 0.5 * 0.01), (p.name, lengths.min())
-        assert np.all(lengths < 1.5 * 0.03), (p.name, lengths.max())
+        film = (d.edges["film"] > 0).to_numpy()
+        lengths = edge_lengths(d)[film]
+        assert np.all(lengths > 0.5 * n.segment_min), (p.name, lengths.min())
+        assert np.all(lengths < 1.5 * n.segment_max), (p.name, lengths.max())
+        # at corners and wall contacts the segments stay below end_segment_max
+        kind = d.vertices["vkind"]
+        tails = kind.loc[d.edges["v1"]].to_numpy()[film]
+        heads = kind.loc[d.edges["v2"]].to_numpy()[film]
+        at_end = (tails != 0) | (heads != 0)
+        assert np.all(lengths[at_end] < 1.5 * n.end_segment_limit), (p.name, lengths[at_end].max())

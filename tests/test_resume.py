@@ -17,6 +17,9 @@ from evolver_wrap.scene import DEFAULT_SCENE, Scene
 SCENE = DEFAULT_SCENE.with_overrides({"numerics.preset": "paper", "numerics.segment_min": 0.01,
                                       "numerics.segment_max": 0.03, "numerics.dt": 2e-5,
                                       "numerics.t_max": 0.3, "numerics.dump_interval": 0.05})
+#: The default (implicit) protocol carries more state from step to step (the ends' last
+#: moves); its dumps must hold all of it.
+FAST = DEFAULT_SCENE.with_overrides({"numerics.t_max": 0.6, "numerics.dump_interval": 0.1})
 
 
 def _kill_when(out, t_kill):
@@ -36,15 +39,16 @@ def _kill_when(out, t_kill):
     return th
 
 
-def test_resume_after_sigkill_equals_uninterrupted_run(tmp_path):
-    ref = run(SCENE, tmp_path / "ref", progress=False)
+@pytest.mark.parametrize("scene, t_kill", [(SCENE, 0.17), (FAST, 0.35)], ids=["paper", "fast"])
+def test_resume_after_sigkill_equals_uninterrupted_run(tmp_path, scene, t_kill):
+    ref = run(scene, tmp_path / "ref", progress=False)
     out = tmp_path / "killed"
-    th = _kill_when(out, 0.17)
+    th = _kill_when(out, t_kill)
     with pytest.raises(EvolverRuntimeError):
-        run(SCENE, out, progress=False)
+        run(scene, out, progress=False)
     th.join()
     assert Run(out).status == "failed"
-    assert Run(out).timeseries["t"].max() < 0.3
+    assert Run(out).timeseries["t"].max() < scene.numerics.t_max
     res = resume(out, progress=False)
     assert res.summary["status"] == ref.summary["status"] == "t_max"
     assert res.summary["steps"] == ref.summary["steps"]

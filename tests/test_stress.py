@@ -110,6 +110,11 @@ CASES = [
           {"numerics.steady_tol": 1e-9}, _v(2.0, 10.0), slow=True),
     _case("long_t10_wet", "wet, t = 10 at COARSE numerics (steady rule off)", COARSE, WET,
           {"numerics.steady_tol": 1e-9}, _v(2.0, 10.0), slow=True),
+    # the default protocol (fast: implicit step, graded mesh) near and above critical
+    _case("fast_dry_0.95Vc", "default numerics: steady; height vs theory", _v(0.95 * VC_DRY, 6.0)),
+    _case("fast_dry_1.05Vc", "default numerics: detached", _v(1.05 * VC_DRY, 5.0)),
+    _case("fast_wet_2.3", "default numerics: steady below the wet V_c", WET, _v(2.3, 5.0)),
+    _case("fast_wet_3.0", "default numerics: detached above the wet V_c", WET, _v(3.0, 5.0)),
 ]
 BY_NAME = {c.name: c for c in CASES}
 
@@ -264,6 +269,29 @@ def test_wet_above_critical_detaches_when_the_borders_meet(matrix):
     assert s["detach_gap"] < 3 * 0.01
     assert s["border_area_drift"] < 1e-3
     # the bulk border is down by the downstream wall border, not at the wall itself
+    assert s["height"] > 0.05, s
+
+
+def test_default_protocol_near_and_above_critical(matrix):
+    # measured: steady at t = 2.8 with the theory's V at the simulated height 0.42 % below
+    # V_d (the coarse explicit runs above: 1.5 %); detached at t = 2.80
+    s = matrix["fast_dry_0.95Vc"]
+    _common(s)
+    assert s["status"] == "steady", s
+    v_star = theory_velocity_at_height(0.205, s["height"])
+    assert abs(v_star / s["velocity"] - 1) < 0.01, (v_star, s)
+    s = matrix["fast_dry_1.05Vc"]
+    _common(s)
+    assert s["status"] == "detached" and 1.5 < s["t_detached"] < 4.0, s
+    assert s["detach_test"] == "leading_film_vanished"
+    # wet: steady at 2.3 (t = 2.4), detached at 3.0 (t = 1.92)
+    s = matrix["fast_wet_2.3"]
+    _common(s)
+    assert s["status"] == "steady" and s["border_area_drift"] < 1e-3, s
+    s = matrix["fast_wet_3.0"]
+    _common(s)
+    assert s["status"] == "detached" and 1.0 < s["t_detached"] < 3.0, s
+    assert s["detach_test"] in ("leading_film_vanished", "borders_touch")
     assert s["height"] > 0.05, s
 
 
