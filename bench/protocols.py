@@ -2,8 +2,12 @@
 """The named numerical protocols side by side (issue 6): paper against fast (and fine).
 
 Each run is the real Evolver from a cold start with the package's steady-state rule (the
-paper's: window means of h, phi, P_d over 0.2 change by < 2e-3), so what is compared is what
-a user gets from ``evolver-wrap run`` with ``numerics.preset = paper | fast | fine``:
+paper's: window means of h, phi, P_d over 0.2 change by < 2e-3, unless said otherwise), so
+what is compared is what a user gets from ``evolver-wrap run --preset paper | fast | fine``.
+
+Protocols: the presets ``paper``, ``fast``, ``fine``, and ``fast_x`` (fast with
+``steady_rule = "extrapolated"``: stop when the estimated change still to come is below the
+tolerance, report the extrapolated limit).
 
 (i)   one steady state: dry A_b 0.205 / 0.131 at V_d 1 and 3 (error against the dry-limit
       theory), and the wet lens A_b 0.205, A_PB/A_b 0.01, theta 0.18, V_d 2 (error against a
@@ -47,6 +51,13 @@ from evolver_wrap.scene import DEFAULT_SCENE, Scene
 QUANTITIES = ("height", "drive_pressure", "phi")
 WET = {"plateau_borders.area_ratio": 0.01, "plateau_borders.contact_angle": 0.18}
 SWEEP_VELOCITIES = (1.0, 1.5, 2.0, 2.5, 3.0, 3.5)
+#: The protocols compared: the presets, and fast with the extrapolated stop rule.
+PROTOCOLS: dict[str, dict[str, Any]] = {
+    "paper": {"numerics.preset": "paper"},
+    "fast": {"numerics.preset": "fast"},
+    "fine": {"numerics.preset": "fine"},
+    "fast_x": {"numerics.preset": "fast", "numerics.steady_rule": "extrapolated"},
+}
 
 
 @dataclass(frozen=True)
@@ -80,13 +91,13 @@ def plan(quick: bool, repeat: int) -> list[Job]:
         cases = [dry_case(a, v) for a in (0.205, 0.131) for v in (1.0, 3.0)]
         cases += [dry_case(0.205, v) for v in SWEEP_VELOCITIES if v not in (1.0, 3.0)]
         cases.append(wet_case())
-        protocols, extra = ("paper", "fast", "fine"), {}
+        protocols, extra = tuple(PROTOCOLS), {}
     jobs: list[Job] = []
     for case, over in cases:
         for protocol in protocols:
             reps = 1 if protocol == "paper" else repeat
             for rep in range(reps):
-                o = {"numerics.preset": protocol, **over, **extra}
+                o = {**PROTOCOLS[protocol], **over, **extra}
                 jobs.append(Job(case, protocol, tuple(o.items()), rep))
         if case.startswith("wet") and not quick:
             o = {"numerics.preset": "fine", **over, "numerics.steady_tol": 1e-12,
@@ -230,7 +241,8 @@ def plot(comp: pd.DataFrame, path: Path) -> None:
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(1, 2, figsize=(10, 4.2))
-    style = {"paper": ("C3", "o"), "fast": ("C0", "s"), "fine": ("C2", "^")}
+    style = {"paper": ("C3", "o"), "fast": ("C0", "s"), "fine": ("C2", "^"),
+             "fast_x": ("C1", "D")}
     for ax, q in zip(axes, ("height", "drive_pressure"), strict=True):
         for _, g in comp.groupby("case", sort=False):
             g = g.set_index("protocol")
@@ -246,7 +258,7 @@ def plot(comp: pd.DataFrame, path: Path) -> None:
         ax.set_xlabel("CPU seconds (Evolver process)")
         ax.set_ylabel(f"|relative error| of steady {q}")
         ax.grid(True, which="both", alpha=0.3)
-    axes[0].legend(title="numerics.preset")
+    axes[0].legend(title="protocol (fast_x: fast + steady_rule extrapolated)", fontsize=8)
     fig.suptitle("One steady state per case: the paper's protocol against fast and fine")
     fig.tight_layout()
     fig.savefig(path, dpi=120)

@@ -34,13 +34,25 @@ def rate(t: np.ndarray, a: np.ndarray) -> float:
     return float(np.polyfit(t - t[0], a, 1)[0])
 
 
+def aitken_limit(prev: float, last: float, cur: float) -> float:
+    """Limit of a geometric approach through three equally spaced values (Aitken), the same
+    cases as the script's steady_rest: only a relaxing sequence (0 < r < 1) is extrapolated."""
+    d1, d2 = last - prev, cur - last
+    if d1 == 0:
+        return cur
+    r = d2 / d1
+    return cur + d2 * r / (1 - r) if 0 < r < 1 else cur
+
+
 def summarise(ts: pd.DataFrame, scene: Scene, status: str, reason: str, *, steps: int,
               wall_s: float, cpu_s: float,
               windows: list[dict[str, float]] | None = None) -> dict[str, Any]:
     """The run's summary.json fields from its time series.
 
     For a steady run, ``height``, ``phi`` and ``drive_pressure`` are the means over the last
-    steady window (the values the stop rule judged); ``*_last`` are the final samples.
+    steady window (the values the stop rule judged); ``*_last`` are the final samples. With
+    ``steady_rule = "extrapolated"`` they are the limits extrapolated from the last three
+    window means (``*_window``: the last window's means).
     """
     out: dict[str, Any] = {"status": status, "reason": reason, "scene_hash": scene.hash(),
                            "area": scene.lens.area,
@@ -62,6 +74,11 @@ def summarise(ts: pd.DataFrame, scene: Scene, status: str, reason: str, *, steps
             out[f"{key}_last"] = out[key]
             out[key] = w[key]
         out["steady_change"] = {"height": w["dh"], "phi": w["dphi"], "drive_pressure": w["dp"]}
+        if scene.numerics.steady_rule == "extrapolated" and len(windows) >= 3:
+            # the steady values: the last window means plus the rest the rule estimated
+            for key in ("height", "phi", "drive_pressure"):
+                out[f"{key}_window"] = w[key]
+                out[key] = aitken_limit(*(x[key] for x in windows[-3:]))
     if scene.drive is not None:
         out["steady_window"] = scene.numerics.steady_window
         out["steady_tol"] = scene.numerics.steady_tol

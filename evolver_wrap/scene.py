@@ -40,6 +40,7 @@ class SceneError(ValueError):
 PRECISIONS = ("d", "ld", "q")
 CORNER_RULES = ("paper", "extrapolated")
 METHODS = ("explicit", "implicit")
+STEADY_RULES = ("window", "extrapolated")
 #: Largest step of the implicit method: a point moves at most this fraction of the shortest
 #: segment per step (dt * max(V_d, 1) <= IMPLICIT_MOTION_COEFF * segment_min).
 IMPLICIT_MOTION_COEFF = 0.5
@@ -113,6 +114,9 @@ class Numerics:
     t_max: float = 5.0  #: the run stops with status t_max at this time
     steady_tol: float = 2e-3  #: relative change of height and P_d over a window
     steady_window: float = 0.2  #: time window of the steady-state test
+    #: "window": the paper's test (last change of the window means < steady_tol);
+    #: "extrapolated": the change still to come, estimated from three windows (Aitken)
+    steady_rule: str = "window"
     report_interval: float = 1e-3  #: time between time-series rows
     dump_interval: float = 0.1  #: time between periodic dumps
     area_feedback: float = 0.0  #: k in dA/dt += k (A_target - A); 0 = off
@@ -318,6 +322,7 @@ class Scene:
         _choice("numerics.corner_rule", n.corner_rule, CORNER_RULES)
         _choice("numerics.precision", n.precision, PRECISIONS)
         _choice("numerics.method", n.method, METHODS)
+        _choice("numerics.steady_rule", n.steady_rule, STEADY_RULES)
         _check("numerics.implicit_theta", n.implicit_theta, 0.5 <= n.implicit_theta <= 1,
                "in [0.5, 1] (0.5 Crank-Nicolson, 1 backward Euler)")
         if n.method == "implicit" and self.drive is not None:

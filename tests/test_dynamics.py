@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 
 from evolver_wrap import theory
 from evolver_wrap.dump import film_polylines
@@ -71,3 +72,40 @@ def test_run_directory_is_complete(steady_run):
     cols = set(steady_run.timeseries.columns)
     assert {"t", "height", "phi", "drive_pressure", "lens_area", "lens_pressure",
             "n_vertices"} <= cols
+
+
+def test_aitken_limit_of_a_geometric_approach():
+    from evolver_wrap.analysis import aitken_limit
+
+    # h_k = 0.3 + 0.01 * 0.6**k: the limit from any three consecutive terms
+    h = [0.3 + 0.01 * 0.6**k for k in range(5)]
+    assert aitken_limit(*h[2:5]) == pytest.approx(0.3, abs=1e-12)
+    # not relaxing (r >= 1) or noise (r <= 0): the last value
+    assert aitken_limit(1.0, 1.1, 1.3) == 1.3 and aitken_limit(1.0, 1.1, 1.05) == 1.05
+
+
+def test_extrapolated_stop_rule_waits_near_the_fold_and_lands_on_the_long_run(tmp_path):
+    """At 0.9 V_c the window rule stops with h still relaxing; the extrapolated rule stops
+    when the estimated rest is below steady_tol and reports the extrapolated limit. Measured
+    (fast numerics): window rule h +0.78 % at t = 2.2, extrapolated +0.509 % at t = 2.4, a
+    run to t = 5 +0.508 %."""
+    from evolver_wrap.run import run
+    from evolver_wrap.scene import DEFAULT_SCENE
+
+    v = round(0.9 * theory.critical_velocity(0.205).velocity, 4)
+    base = DEFAULT_SCENE.with_overrides({"drive.velocity": v})
+    th = theory.steady_lens(0.205, v)
+    x = run(base.with_overrides({"numerics.steady_rule": "extrapolated"}), tmp_path / "x",
+            progress=False).summary
+    w = run(base, tmp_path / "w", progress=False).summary
+    long = run(base.with_overrides({"numerics.steady_tol": 1e-12, "numerics.t_max": 4.4}),
+               tmp_path / "long", progress=False).timeseries
+    h_long = long[long["t"] >= 3.4]["height"].mean()
+    assert x["status"] == w["status"] == "steady"
+    assert x["t_end"] >= w["t_end"]
+    # the extrapolated value is the long run's; the window rule's is not
+    assert abs(x["height"] / h_long - 1) < 5e-4, (x["height"], h_long)
+    assert abs(w["height"] / h_long - 1) > 1.5e-3, (w["height"], h_long)
+    assert abs(x["height_window"] / h_long - 1) > abs(x["height"] / h_long - 1)
+    # and against the theory: +0.51 % (the remaining first-order error, see validate)
+    assert abs(x["height"] / th.height - 1) < abs(w["height"] / th.height - 1)

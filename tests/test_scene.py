@@ -93,6 +93,7 @@ def test_presets_name_the_protocol_and_file_keys_override_them(tmp_path):
 @pytest.mark.parametrize("overrides, words", [
     ({"numerics.preset": "quick"}, ["numerics.preset", "paper", "fast", "fine"]),
     ({"numerics.method": "rk4"}, ["numerics.method", "explicit", "implicit"]),
+    ({"numerics.steady_rule": "eyeball"}, ["numerics.steady_rule", "window", "extrapolated"]),
     ({"numerics.method": "implicit", "numerics.implicit_theta": 0.3},
      ["numerics.implicit_theta", "[0.5, 1]"]),
     # the implicit step may exceed the explicit limit, but not move a point half a segment
