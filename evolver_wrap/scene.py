@@ -42,8 +42,10 @@ CORNER_RULES = ("paper", "extrapolated")
 METHODS = ("explicit", "implicit")
 STEADY_RULES = ("window", "extrapolated")
 #: Largest step of the implicit method: a point moves at most this fraction of the shortest
-#: segment per step (dt * max(V_d, 1) <= IMPLICIT_MOTION_COEFF * segment_min).
-IMPLICIT_MOTION_COEFF = 0.5
+#: segment per step (dt * max(V_d, 1) <= IMPLICIT_MOTION_COEFF * segment_min). With the fast
+#: preset that is V_d <= 8; measured at 0.58 (A_b 0.074 at 0.95 V_c = 5.8): steady, the
+#: theory's velocity at the simulated height +0.7 %, lens area drift 3e-5.
+IMPLICIT_MOTION_COEFF = 0.8
 
 #: Named numerical protocols (bench/protocols.py measures them). Each sets these keys; every
 #: other numerics key keeps its default (t_max, the paper's steady-state rule, ...). The
@@ -329,7 +331,8 @@ class Scene:
             top = max_implicit_dt(n.segment_min, self.drive.velocity)
             _check("numerics.dt", n.dt, n.dt <= top,
                    f"<= {IMPLICIT_MOTION_COEFF:g} * segment_min / max(V_d, 1) = {top:.3g} for "
-                   f"the implicit method (a point moves at most half a segment per step)")
+                   f"the implicit method (a point moves at most {IMPLICIT_MOTION_COEFF:g} of a "
+                   f"segment per step)")
         limit = STABILITY_COEFF * n.segment_min**2
         _check("numerics.dt", n.dt, n.method != "explicit" or n.dt <= limit,
                f"<= the explicit stability limit {STABILITY_COEFF:g} * segment_min^2 = "

@@ -96,8 +96,8 @@ def test_presets_name_the_protocol_and_file_keys_override_them(tmp_path):
     ({"numerics.steady_rule": "eyeball"}, ["numerics.steady_rule", "window", "extrapolated"]),
     ({"numerics.method": "implicit", "numerics.implicit_theta": 0.3},
      ["numerics.implicit_theta", "[0.5, 1]"]),
-    # the implicit step may exceed the explicit limit, but not move a point half a segment
-    ({"numerics.method": "implicit", "numerics.dt": 2e-3}, ["numerics.dt", "= 0.001 for the"]),
+    # the implicit step may exceed the explicit limit, but not move a point most of a segment
+    ({"numerics.method": "implicit", "numerics.dt": 2e-3}, ["numerics.dt", "= 0.0016 for the"]),
 ])
 def test_method_and_preset_errors_name_key_and_allowed_values(overrides, words):
     with pytest.raises(SceneError) as err:

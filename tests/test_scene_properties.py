@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from evolver_wrap.geometry import LENS_AREA_COEFF
-from evolver_wrap.scene import DEFAULT_SCENE, Scene, SceneError
+from evolver_wrap.scene import DEFAULT_SCENE, Scene, SceneError, max_implicit_dt
 
 finite = st.floats(allow_nan=False, allow_infinity=False, width=64)
 
@@ -21,8 +21,10 @@ def test_out_of_range_values_are_refused_naming_the_key(area, velocity, dt):
     o = {"lens.area": area, "drive.velocity": velocity, "numerics.dt": dt}
     area_ok = 0 < area < 0.95 * LENS_AREA_COEFF
     v_ok = 0 <= velocity <= 100
-    # the default method is implicit: a point may move at most half a segment per step
-    dt_ok = 0 < dt <= min(1e-2, 0.5 * DEFAULT_SCENE.numerics.segment_min / max(velocity, 1.0))
+    # the default method is implicit: a point may move at most part of a segment per step
+    # (and one step must fit in a report interval)
+    n = DEFAULT_SCENE.numerics
+    dt_ok = 0 < dt <= min(1e-2, max_implicit_dt(n.segment_min, velocity), n.report_interval)
     try:
         s = DEFAULT_SCENE.with_overrides(o)
     except SceneError as exc:
