@@ -6,7 +6,8 @@ Each run of the search is the scene at one driving velocity, classified by how i
 * ``detached`` -> above it (the leading lens film vanished, the spanning film left);
 * ``t_max``    -> undecided. Near the critical velocity (a saddle-node fold of the steady
   branch) relaxation slows down, so a run can reach ``numerics.t_max`` before either test
-  fires. Such a run is repeated once with ``t_max`` multiplied by ``extend`` (a cold start);
+  fires. Such a run is repeated once with ``t_max`` multiplied by ``extend`` (continuing from
+  its end, see warm start below);
   if it is still undecided it stays undecided: at an end of the bracket the bracket is
   widened past it, inside the bracket the search stops (``converged`` False) and reports it.
 * anything else (``failed``, ``static``, ``locked``) stops the search with the reason.
@@ -19,13 +20,11 @@ until ``(v_hi - v_lo) / v_hi < tol``. The result is the bracket's midpoint. Runs
 :func:`evolver_wrap.sweep.run_points` (same cache, locks, local processes or Dask), so a
 repeated search reuses every run it already has.
 
-Warm start: the request was to start each run from the nearest steady state already found
-when that is faster. :func:`evolver_wrap.run.resume` continues the *same* run from its last
-dump, but nothing starts a run at one velocity from another run's state yet, so
-``warm_start`` is a documented no-op hook (:func:`warm_start_source`): every run is a cold
-start from the static lens and the result cannot depend on it. critical.json records this.
-The t_max extension is a cold start too (a resumed directory keeps its old scene hash in
-manifest.json, so the sweep cache could not recognise it).
+Warm start (``warm_start=True``, the default): a run starts from the final state of the
+steady trial nearest in velocity (within WARM_START_RANGE), and the repeat of an undecided
+run continues from where it stopped, instead of from the static lens
+(:func:`evolver_wrap.run.run` with ``warm_start``); the steady state reached does not depend
+on it, the transient is shorter. critical.json records the source of every run.
 """
 
 from __future__ import annotations
@@ -66,6 +65,7 @@ class Trial:
     reason: str | None = None
     cached: bool = False
     extended: bool = False  #: True for the repeat of an undecided run with a longer t_max
+    warm_from: str | None = None  #: the run it started from (None: a cold start)
 
 
 @dataclass
@@ -118,16 +118,26 @@ def wet_seed_factor(area_ratio: float) -> float:
     return max(0.3, 1.0 - 3.4 * area_ratio**0.5)
 
 
-def warm_start_source(scene: Scene, trials: Sequence[Trial], velocity: float) -> Path | None:
-    """Hook: the run directory a run at ``velocity`` should start from, or None (cold).
+#: A steady state this close in velocity (relative) is worth starting from.
+WARM_START_RANGE = 0.25
 
-    A warm start from the nearest steady state already found would shorten runs near the
-    critical velocity. ``run()`` cannot yet start from a dump, so this always returns None
-    and every run is a cold start; when restarts exist, return the ``run_dir`` of the
-    steady trial nearest to ``velocity`` here (only where that is faster: the steady state
-    reached must not depend on the start).
+
+def warm_start_source(scene: Scene, trials: Sequence[Trial], velocity: float) -> Path | None:
+    """The run directory a run at ``velocity`` starts from, or None (a cold start).
+
+    The repeat of an undecided run continues from where it stopped (its own final state);
+    any other run starts from the steady trial nearest in velocity if it is within
+    WARM_START_RANGE (relative), else cold. The steady state reached does not depend on the
+    start (tests/test_critical.py); the transient is shorter.
     """
-    return None
+    same = [t for t in trials if t.velocity == velocity and t.status == "t_max"]
+    if same:
+        return Path(same[-1].run_dir)
+    steady = [t for t in trials if t.status == "steady"
+              and abs(t.velocity - velocity) <= WARM_START_RANGE * velocity]
+    if not steady:
+        return None
+    return Path(min(steady, key=lambda t: abs(t.velocity - velocity)).run_dir)
 
 
 def _round(v: float) -> float:
@@ -162,9 +172,8 @@ class _Search:
                 # fast lenses: the implicit step shrinks to its limit at this velocity
                 params["numerics.dt"] = max_implicit_dt(n.segment_min, v)
             scene = self.scene.with_overrides(params)
-            if self.warm_start:
-                warm_start_source(scene, self.trials, v)  # no-op hook: always a cold start
-            pts.append(Point(scene, self.out / point_name(params, scene)))
+            warm = warm_start_source(scene, self.trials, v) if self.warm_start else None
+            pts.append(Point(scene, self.out / point_name(params, scene), warm_from=warm))
         return pts
 
     def _record(self, vs: Sequence[float], pts: Sequence[Point],
@@ -174,7 +183,8 @@ class _Search:
                 velocity=v, t_max=p.scene.numerics.t_max, status=str(r.get("status")),
                 run_dir=str(p.out), round=self.round, t_end=r.get("t_end"),
                 height=r.get("height"), drive_pressure=r.get("drive_pressure"),
-                reason=r.get("reason"), cached=bool(r.get("cached")), extended=extended))
+                reason=r.get("reason"), cached=bool(r.get("cached")), extended=extended,
+                warm_from=str(p.warm_from) if p.warm_from is not None else None))
             self.verdict[v] = _classify(str(r.get("status")))
 
     def evaluate(self, vs: Sequence[float]) -> None:
@@ -249,12 +259,14 @@ def critical_velocity_search(scene: Scene, tol: float = 0.01,
                      "bracket": bracket},
             "extend": extend, "workers": workers,
             "warm_start": {"requested": warm_start, "used": False,
-                           "note": "no restart-from-dump in run() yet: every run is a cold "
-                                   "start (warm_start_source is a no-op hook)"}}
+                           "note": "runs start from the nearest steady state within "
+                                   f"{WARM_START_RANGE:g} in velocity; an undecided run's "
+                                   "repeat continues from its end (warm_start_source)"}}
 
     def finish(converged: bool, reason: str, lo_: float | None,
                hi_: float | None) -> CriticalSearch:
         mid = None if lo_ is None or hi_ is None else _round((lo_ + hi_) / 2)
+        meta["warm_start"]["used"] = any(t.warm_from for t in s.trials)
         res = CriticalSearch(velocity=mid, v_lo=lo_, v_hi=hi_, tol=tol, converged=converged,
                              reason=reason, theory_velocity=vc, trials=list(s.trials),
                              undecided=sorted(v for v, k in s.verdict.items()

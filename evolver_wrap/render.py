@@ -26,6 +26,7 @@ TEMPLATE_DIRS = [ROOT / "templates", ROOT / "fe_scripts"]
 DATAFILE = "lens.fe"
 SCRIPT = "run.cmd"
 RESUME_SCRIPT = "resume.cmd"
+WARM_DATAFILE = "start.dmp"
 
 #: Per-vertex work attributes of the dynamics (reals), declared in the datafile.
 DYNAMIC_VERTEX_REALS = ["fx", "fy", "cx", "cy", "lsum", "nx", "ny", "ww", "kn", "ddx", "ddy",
@@ -162,4 +163,13 @@ def render_resume(scene: Scene, dump: Path, t_dump: float, columns: list[str]) -
     """The script that continues a run from one of its dumps (see run.resume)."""
     return environment().get_template("resume.cmd.j2").render(
         version=__version__, dump=dump.as_posix(), t_dump=t_dump, t_max=scene.numerics.t_max,
+        columns=columns, binary_hint=f"evolver-nox-{scene.numerics.precision}")
+
+
+def render_warm_start(scene: Scene, source: Path, t_source: float, v_source: float,
+                      columns: list[str]) -> str:
+    """The script that starts ``scene`` from another run's final dump (see run.run)."""
+    return environment().get_template("warm.cmd.j2").render(
+        version=__version__, datafile=WARM_DATAFILE, source=source.as_posix(),
+        t_source=t_source, v_source=v_source, drive=scene.drive, numerics=scene.numerics,
         columns=columns, binary_hint=f"evolver-nox-{scene.numerics.precision}")

@@ -46,7 +46,16 @@ from .evolver import (
     version_banner,
 )
 from .files import atomic_write_json, atomic_write_text, read_json
-from .render import DATAFILE, RESUME_SCRIPT, SCRIPT, render, render_resume, template_digest
+from .render import (
+    DATAFILE,
+    RESUME_SCRIPT,
+    SCRIPT,
+    WARM_DATAFILE,
+    render,
+    render_resume,
+    render_warm_start,
+    template_digest,
+)
 from .scene import Scene
 
 SCENE_FILE = "scene.toml"
@@ -241,8 +250,13 @@ def prepare_directory(out: Path, overwrite: bool) -> None:
 
 
 def run(scene: Scene, out: str | Path, *, overwrite: bool = False, progress: bool | None = None,
-        command: list[str] | None = None) -> Run:
+        command: list[str] | None = None, warm_start: str | Path | None = None) -> Run:
     """Run one scene in directory ``out`` and return its :class:`Run`.
+
+    ``warm_start``: a finished run directory (steady or t_max) of the same scene up to the
+    driving velocity, time step and stop rule (:data:`WARM_START_FREE`); the run starts from
+    its final state instead of the static lens, with the clock at 0. The steady state it
+    reaches is the same (tested); the transient is shorter when the velocities are close.
 
     Raises :class:`~evolver_wrap.evolver.EvolverError` subclasses when Evolver fails; the
     directory then keeps its log, time series and dumps, with status ``failed`` in both
@@ -270,13 +284,58 @@ def run(scene: Scene, out: str | Path, *, overwrite: bool = False, progress: boo
         "end": None,
         "status": "running",
     }
+    source = _warm_start_source(scene, Path(warm_start)) if warm_start is not None else None
     prepare_directory(out, overwrite)
     with _setting_up(out, manifest):
         reserve_space(out)
         atomic_write_text(out / SCENE_FILE, scene.to_toml())
-        render(scene).write(out)
+        datafile = DATAFILE
+        if source is None:
+            render(scene).write(out)
+        else:
+            datafile = _write_warm_start(out, scene, source, manifest)
         atomic_write_json(out / MANIFEST_FILE, manifest)
-    return _execute(out, scene, manifest, binary, DATAFILE, SCRIPT, progress)
+    return _execute(out, scene, manifest, binary, datafile, SCRIPT, progress)
+
+
+#: Scene keys a warm start may change; everything else must equal the source run's.
+WARM_START_FREE = ("drive.velocity", "numerics.dt", "numerics.t_max", "numerics.steady_tol",
+                   "numerics.steady_window", "numerics.report_interval",
+                   "numerics.dump_interval", "numerics.timeout_s")
+
+
+def _flat(scene: Scene) -> dict[str, Any]:
+    return {f"{sec}.{k}": v for sec, vals in scene.to_dict().items() for k, v in vals.items()}
+
+
+def _warm_start_source(scene: Scene, path: Path) -> Run:
+    src = Run(path)
+    if not (src.path / MANIFEST_FILE).exists():
+        raise RunDirectoryError(f"warm start: {path} is not a run directory")
+    if not scene.dynamic or src.status not in ("steady", "t_max"):
+        raise RunDirectoryError(f"warm start: {path} is {src.status}; a driven scene can start "
+                                "only from a steady or t_max run")
+    a, b = _flat(src.scene), _flat(scene)
+    differ = sorted(k for k in set(a) | set(b)
+                    if a.get(k) != b.get(k) and k not in WARM_START_FREE)
+    if differ:
+        raise RunDirectoryError(f"warm start: {path} differs from this scene in {differ}; only "
+                                f"{list(WARM_START_FREE)} may differ")
+    if not any(p.name.startswith("final") for _, p in src.dumps()):
+        raise RunDirectoryError(f"warm start: {path} has no final dump")
+    return src
+
+
+def _write_warm_start(out: Path, scene: Scene, src: Run, manifest: dict[str, Any]) -> str:
+    t_src, dump = [(t, p) for t, p in src.dumps() if p.name.startswith("final")][-1]
+    shutil.copyfile(dump, out / WARM_DATAFILE)
+    columns = list(read_timeseries(src.path / TIMESERIES_FILE).columns)
+    v_src = src.scene.drive.velocity if src.scene.drive else 0.0
+    atomic_write_text(out / SCRIPT, render_warm_start(scene, src.path, t_src, v_src, columns))
+    manifest["warm_start"] = {"source": str(src.path), "dump": str(dump), "t": t_src,
+                              "velocity": v_src}
+    manifest["evolver_command"][-1] = WARM_DATAFILE
+    return WARM_DATAFILE
 
 
 # ------------------------------------------------------------------ a full disk

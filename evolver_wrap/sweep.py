@@ -42,7 +42,7 @@ import pandas as pd
 
 from .files import atomic_write_json, atomic_write_text
 from .render import template_digest
-from .run import Run, run
+from .run import Run, RunDirectoryError, run
 from .scene import Scene, SceneError, parse_override
 
 FINISHED = {"static", "steady", "detached", "t_max"}
@@ -60,6 +60,9 @@ class Point:
     scene: Scene
     out: Path
     on_locked: OnLocked = "skip"
+    #: a finished run to start from instead of the static lens (run(warm_start=...)); a
+    #: source that does not fit is ignored and the point starts cold
+    warm_from: Path | None = None
 
 
 # ---------------------------------------------------------------------------- grids
@@ -207,13 +210,23 @@ def run_point(point: Point) -> dict[str, Any]:
         if hit is not None:
             return {**hit, "run_dir": str(point.out), "cached": True}
         try:
-            summary = run(point.scene, point.out, overwrite=True, progress=False).summary
+            summary = _run_warm_or_cold(point)
         except Exception as exc:  # noqa: BLE001 - a failed point is data, not a crash
             summary = Run(point.out).summary or {"status": "failed",
                                                  "scene_hash": point.scene.hash()}
             summary.setdefault("reason", f"{type(exc).__name__}: {exc}")
             summary["status"] = "failed"
     return {**summary, "run_dir": str(point.out), "cached": False}
+
+
+def _run_warm_or_cold(point: Point) -> dict[str, Any]:
+    if point.warm_from is not None:
+        try:
+            return run(point.scene, point.out, overwrite=True, progress=False,
+                       warm_start=point.warm_from).summary
+        except RunDirectoryError:
+            pass  # the source does not fit this scene: a cold start
+    return run(point.scene, point.out, overwrite=True, progress=False).summary
 
 
 # ---------------------------------------------------------------------------- many points

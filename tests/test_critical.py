@@ -56,7 +56,10 @@ def test_critical_json_records_every_run(dry_search):
     assert doc["bracket"] == [res.v_lo, res.v_hi]
     assert doc["result"]["velocity"] == res.velocity and doc["result"]["converged"]
     assert doc["scene_hash"] == scene.hash() and doc["tol"] == 0.05
-    assert doc["warm_start"]["used"] is False  # documented no-op hook
+    # every run after the first round started from the nearest steady state found
+    assert doc["warm_start"]["used"] is True
+    warm = [r for r in doc["runs"] if r["warm_from"]]
+    assert warm and all(r["round"] > 1 or r["extended"] for r in warm)
     assert len(doc["runs"]) == len(res.trials) >= 2
     for r in doc["runs"]:
         assert {"velocity", "t_max", "status", "run_dir"} <= set(r)
@@ -109,5 +112,15 @@ def test_refuses_bad_input(tmp_path):
         critical_velocity_search(DEFAULT_SCENE, out=tmp_path, v_lo=3.0, v_hi=2.0)
 
 
-def test_warm_start_hook_is_a_no_op():
-    assert warm_start_source(DEFAULT_SCENE, [], 4.0) is None
+def test_warm_start_source_is_the_nearest_steady_state_or_the_run_itself():
+    from evolver_wrap.critical import Trial
+
+    def trial(v: float, status: str) -> Trial:
+        return Trial(velocity=v, t_max=5.0, status=status, run_dir=f"r{v}", round=1)
+
+    trials = [trial(3.0, "steady"), trial(3.8, "steady"), trial(4.4, "detached"),
+              trial(4.1, "t_max")]
+    assert warm_start_source(DEFAULT_SCENE, [], 4.0) is None  # nothing found yet: cold
+    assert str(warm_start_source(DEFAULT_SCENE, trials, 4.0)) == "r3.8"  # nearest steady
+    assert str(warm_start_source(DEFAULT_SCENE, trials, 4.1)) == "r4.1"  # its own repeat
+    assert warm_start_source(DEFAULT_SCENE, trials[:1], 4.5) is None  # too far: cold
