@@ -30,7 +30,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else Path("runs") / f"sweep-{scene.hash()[:8]}"
     table = sweep(scene, grid, out, workers=args.workers, scheduler=args.scheduler,
                   progress=False if args.quiet else None,
-                  on_locked="wait" if args.wait_locked else "skip")
+                  on_locked="wait" if args.wait_locked else "skip",
+                  continuation=args.continuation)
     counts = table["status"].value_counts().to_dict() if len(table) else {}
     n_cached = int(table["cached"].sum()) if len(table) else 0
     print(json.dumps({"points": len(table), "status": counts, "cached": n_cached,
@@ -85,6 +86,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     s.add_argument("--out", help="sweep directory (default runs/sweep-<scene hash>)")
     s.add_argument("--wait-locked", action="store_true",
                    help="wait for points another process is running (default: skip them)")
+    s.add_argument("--continuation", action="store_true",
+                   help="run the points of each drive.velocity line in increasing velocity, "
+                        "each from the previous steady state (same results, shorter runs)")
     s.set_defaults(func=cmd_sweep)
 
     c = sub.add_parser("critical", help="search the critical driving velocity by bracketing "

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import fcntl
 import itertools
+import json
 import math
 import os
 import re
@@ -34,7 +35,7 @@ import time
 from collections.abc import Iterable, Iterator, Mapping, Sequence
 from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
 from contextlib import contextmanager
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, Literal
 
@@ -285,46 +286,81 @@ class _Progress:
             self.bar.close()
 
 
+def run_chain(points: Sequence[Point]) -> list[dict[str, Any]]:
+    """Run points in order, each starting from the previous one's final state when that ended
+    steady (continuation along a parameter, e.g. increasing V_d); the first starts cold."""
+    results: list[dict[str, Any]] = []
+    prev: Path | None = None
+    for p in points:
+        r = run_point(replace(p, warm_from=prev) if prev is not None else p)
+        results.append(r)
+        prev = p.out if r.get("status") == "steady" else None
+    return results
+
+
 def run_points(points: Iterable[Point], workers: int | None = None,
                progress: bool | None = None, label: str = "runs", *,
-               scheduler: str | None = None, cluster: Any = None) -> list[dict[str, Any]]:
+               scheduler: str | None = None, cluster: Any = None,
+               chains: Sequence[Sequence[int]] | None = None) -> list[dict[str, Any]]:
     """Run every point with :func:`run_point`; results in the order of ``points``.
 
     Local processes by default (``workers``, default the cores; 1 = in this process), or a
     Dask distributed cluster: ``scheduler`` is its address (``tcp://host:port``) or
     ``cluster`` a cluster object (``distributed.LocalCluster``, dask-jobqueue
     ``SLURMCluster``, ...). Cached points are found here first and never submitted.
+    ``chains`` (lists of indices into ``points``): each chain runs in order in one worker
+    (:func:`run_chain`, continuation); by default every point is its own chain.
     ``progress=None`` shows the bar only on a terminal.
     """
     points = list(points)
     results: list[dict[str, Any] | None] = [None] * len(points)
-    todo = []
     for i, p in enumerate(points):
         hit = cached(p)
         if hit is not None:
             results[i] = {**hit, "run_dir": str(p.out), "cached": True}
-        else:
-            todo.append(i)
+    if chains is None:
+        chains = [[i] for i in range(len(points))]
+    # a chain whose points are all cached is done; otherwise it runs (run_point takes the
+    # cached ones from the cache again, so continuation still starts from them)
+    todo = [list(c) for c in chains if any(results[i] is None for i in c)]
     show = os.isatty(2) if progress is None else progress
-    bar = _Progress(len(points), len(points) - len(todo), show, label)
+    n_todo = sum(1 for c in todo for i in c if results[i] is None)
+    bar = _Progress(len(points), len(points) - n_todo, show, label)
     workers = max(1, min(workers or os.cpu_count() or 1, len(todo) or 1))
     try:
         if not todo:  # all cached: no processes, no connection to a scheduler
             return [r for r in results if r is not None]
         with _executor(workers, scheduler, cluster) as pool:
             if pool is None:
-                for i in todo:
-                    results[i] = run_point(points[i])
-                    bar.add(results[i])
+                for c in todo:
+                    _collect(c, run_chain([points[i] for i in c]), results, bar)
             else:
-                futures = {pool.submit(run_point, points[i]): i for i in todo}
+                futures = {pool.submit(run_chain, [points[i] for i in c]): c for c in todo}
                 for fut in as_completed(futures):
-                    i = futures[fut]
-                    results[i] = fut.result()
-                    bar.add(results[i])
+                    _collect(futures[fut], fut.result(), results, bar)
     finally:
         bar.close()
     return [r for r in results if r is not None]
+
+
+def _collect(chain: Sequence[int], got: Sequence[dict[str, Any]],
+             results: list[dict[str, Any] | None], bar: _Progress) -> None:
+    for i, r in zip(chain, got, strict=True):
+        if results[i] is None:
+            bar.add(r)
+        results[i] = r
+
+
+def velocity_chains(params: Sequence[Mapping[str, Any]]) -> list[list[int]]:
+    """Continuation chains of a grid: the points that differ only in drive.velocity, in
+    increasing velocity."""
+    groups: dict[str, list[int]] = {}
+    for i, p in enumerate(params):
+        key = json.dumps({k: v for k, v in p.items() if k != "drive.velocity"},
+                         sort_keys=True, default=str)
+        groups.setdefault(key, []).append(i)
+    return [sorted(g, key=lambda i: params[i].get("drive.velocity", 0.0))
+            for g in groups.values()]
 
 
 # ---------------------------------------------------------------------------- the table
@@ -377,8 +413,13 @@ def write_table(table: pd.DataFrame, out: Path) -> list[Path]:
 
 def sweep(scene: Scene, grid: Mapping[str, Sequence[Any]], out: str | Path,
           workers: int | None = None, scheduler: str | None = None, cluster: Any = None,
-          *, progress: bool | None = None, on_locked: OnLocked = "skip") -> pd.DataFrame:
+          *, progress: bool | None = None, on_locked: OnLocked = "skip",
+          continuation: bool = False) -> pd.DataFrame:
     """Run ``scene`` at every point of ``grid`` (``{"drive.velocity": [1, 2], ...}``).
+
+    ``continuation``: points that differ only in ``drive.velocity`` run one after the other
+    in increasing velocity, each from the previous steady state (:func:`run_chain`); the
+    steady states are the same, the transients shorter; chains run in parallel.
 
     Writes one run directory per point under ``out``, ``sweep.json`` and the results table
     (see the module docstring for the cache and lock rules), and returns the table. Runs go
@@ -393,8 +434,9 @@ def sweep(scene: Scene, grid: Mapping[str, Sequence[Any]], out: str | Path,
         "points": [p.out.name for _, p in pairs],
         "written": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
     })
+    chains = velocity_chains([params for params, _ in pairs]) if continuation else None
     results = run_points([p for _, p in pairs], workers=workers, progress=progress,
-                         label=out.name, scheduler=scheduler, cluster=cluster)
+                         label=out.name, scheduler=scheduler, cluster=cluster, chains=chains)
     table = results_table([params for params, _ in pairs], results)
     write_table(table, out)
     return table

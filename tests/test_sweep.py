@@ -14,12 +14,13 @@ import textwrap
 import threading
 import time
 
+import numpy as np
 import pandas as pd
 import pytest
 
 from evolver_wrap.cli import main
 from evolver_wrap.files import atomic_write_json, read_json
-from evolver_wrap.run import run
+from evolver_wrap.run import Run, run
 from evolver_wrap.scene import DEFAULT_SCENE, SceneError
 from evolver_wrap.sweep import (
     Point,
@@ -251,3 +252,24 @@ def test_dask_local_cluster_gives_the_same_table(local_sweep, tmp_path, capsys):
                    cluster.scheduler_address, "--quiet"])
         assert rc == 0
         assert json.loads(capsys.readouterr().out)["cached"] == 2
+
+
+def test_velocity_chains_group_by_everything_but_the_velocity():
+    from evolver_wrap.sweep import velocity_chains
+
+    params = [{"lens.area": a, "drive.velocity": v} for a in (0.1, 0.2) for v in (3.0, 1.0)]
+    assert velocity_chains(params) == [[1, 0], [3, 2]]
+
+
+def test_continuation_sweep_gives_the_cold_steady_states_with_shorter_runs(tmp_path):
+    # the default (fast) numerics: a few seconds per steady state
+    grid = {"drive.velocity": [1.5, 2.0]}
+    cold = sweep(DEFAULT_SCENE, grid, tmp_path / "cold", workers=1, progress=False)
+    cont = sweep(DEFAULT_SCENE, grid, tmp_path / "cont", workers=1, progress=False,
+                 continuation=True)
+    assert list(cold["status"]) == list(cont["status"]) == ["steady", "steady"]
+    for key in ("height", "drive_pressure", "phi"):
+        assert np.allclose(cont[key], cold[key], rtol=5e-4), key
+    second = Run(cont["run_dir"].iloc[1])
+    assert second.manifest["warm_start"]["source"] == cont["run_dir"].iloc[0]
+    assert cont["t_end"].iloc[1] < cold["t_end"].iloc[1]
