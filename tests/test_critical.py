@@ -13,6 +13,7 @@ from __future__ import annotations
 import json
 import time
 
+import pandas as pd
 import pytest
 
 from evolver_wrap import theory
@@ -56,10 +57,10 @@ def test_critical_json_records_every_run(dry_search):
     assert doc["bracket"] == [res.v_lo, res.v_hi]
     assert doc["result"]["velocity"] == res.velocity and doc["result"]["converged"]
     assert doc["scene_hash"] == scene.hash() and doc["tol"] == 0.05
-    # every run after the first round started from the nearest steady state found
-    assert doc["warm_start"]["used"] is True
-    warm = [r for r in doc["runs"] if r["warm_from"]]
-    assert warm and all(r["round"] > 1 or r["extended"] for r in warm)
+    # the first round starts cold (nothing found yet); "used" says whether any run did not
+    assert all(r["warm_from"] is None for r in doc["runs"] if r["round"] == 1
+               and not r["extended"])
+    assert doc["warm_start"]["used"] == any(r["warm_from"] for r in doc["runs"])
     assert len(doc["runs"]) == len(res.trials) >= 2
     for r in doc["runs"]:
         assert {"velocity", "t_max", "status", "run_dir"} <= set(r)
@@ -92,6 +93,14 @@ def test_undecided_runs_are_extended_once_then_reported(tmp_path):
     tries = sorted((t.velocity, t.t_max, t.status, t.extended) for t in res.trials)
     assert tries == [(2.0, 0.02, "t_max", False), (2.0, 0.04, "t_max", True),
                      (3.0, 0.02, "t_max", False), (3.0, 0.04, "t_max", True)]
+    # each repeat continued from where its first run stopped
+    first = {t.velocity: t.run_dir for t in res.trials if not t.extended}
+    for t in res.trials:
+        assert t.warm_from == (first[t.velocity] if t.extended else None)
+        if t.extended:
+            ts = pd.read_csv(f"{t.run_dir}/timeseries.csv")
+            h0 = pd.read_csv(f"{first[t.velocity]}/timeseries.csv")["height"].iloc[-1]
+            assert ts["height"].iloc[0] == pytest.approx(h0, rel=1e-6)
     assert read_json(tmp_path / "critical.json")["result"]["undecided"] == [2.0, 3.0]
 
 
