@@ -28,7 +28,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     scene = load_scene(args.scene, preset + args.set)
     out = Path(args.out) if args.out else Path("runs") / f"lens-{scene.hash()}"
     r = run(scene, out, overwrite=args.force, progress=None if not args.quiet else False,
-            command=sys.argv)
+            command=sys.argv, warm_start=args.warm_start)
     if not args.no_plot:
         for p in plot_run(r):
             _say(args, f"wrote {p}")
@@ -119,6 +119,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--preset", choices=sorted(PRESETS),
                    help="numerical protocol (default: the scene's, else fast); paper = the "
                         "paper's explicit dt 1e-5, segments 0.005-0.015")
+    r.add_argument("--warm-start", metavar="RUN_DIR", default=None,
+                   help="start from that run's final state (same scene up to V_d, dt and "
+                        "the stop rule) instead of the static lens")
     r.add_argument("--force", action="store_true", help="replace an existing run directory")
     r.add_argument("--no-plot", action="store_true", help="do not write the PNG pictures")
     r.add_argument("--quiet", action="store_true", help="no progress bar or messages")
