@@ -297,9 +297,12 @@ class Scene:
             pb = self.plateau_borders
             _check("plateau_borders.area_ratio", pb.area_ratio, 0 <= pb.area_ratio <= 0.05,
                    "in [0, 0.05] (0 = dry; the paper uses 0.005-0.02)")
+            # below 0.1 the wall rule puts the contact point 1/tan(theta) > 10 times as far as
+            # its neighbour moves: both schemes end mesh_oscillation or lose area at 0.05
+            # (docs/stability.md)
             _check("plateau_borders.contact_angle", pb.contact_angle,
-                   0.05 <= pb.contact_angle <= 1.0,
-                   "in [0.05, 1.0] radians (the paper uses 0.11-0.43)")
+                   0.1 <= pb.contact_angle <= 1.0,
+                   "in [0.1, 1.0] radians (the paper uses 0.11-0.43)")
             if pb.area_ratio > 0:
                 r = border_radius(pb.area_ratio, a)
                 _check("plateau_borders.area_ratio", pb.area_ratio,

@@ -42,7 +42,7 @@ def test_out_of_range_values_are_refused_naming_the_key(area, velocity, dt):
 
 
 @settings(max_examples=100, deadline=None)
-@given(ratio=st.floats(0, 0.05), theta=st.floats(0.05, 1.0),
+@given(ratio=st.floats(0, 0.05), theta=st.floats(0.1, 1.0),
        area=st.floats(0.05, 0.5))
 def test_wet_scenes_in_range_are_accepted_or_refused_for_fit(ratio, theta, area):
     o = {"plateau_borders.area_ratio": ratio, "plateau_borders.contact_angle": theta,

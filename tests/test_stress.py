@@ -34,7 +34,10 @@ from evolver_wrap.evolver import EvolverError
 from evolver_wrap.run import Run, run
 from evolver_wrap.scene import DEFAULT_SCENE, Scene, SceneError
 
-COARSE = {"numerics.preset": "paper", "numerics.segment_min": 0.01, "numerics.segment_max": 0.03,
+#: These cases are about the explicit scheme (the paper's protocol); the default protocol's
+#: own cases are the fast_* ones.
+PAPER = {"numerics.preset": "paper"}
+COARSE = {**PAPER, "numerics.segment_min": 0.01, "numerics.segment_max": 0.03,
           "numerics.dt": 4e-5}
 WET = {"plateau_borders.area_ratio": 0.01, "plateau_borders.contact_angle": 0.18}
 VC_DRY = theory.critical_velocity(0.205).velocity  # 4.0518
@@ -82,25 +85,27 @@ CASES = [
     _case("large_lens_0.95Vc", "A_b 0.295 (paper's largest), steady", COARSE,
           {"lens.area": 0.295}, _v(0.95 * theory.critical_velocity(0.295).velocity, 4.0)),
     _case("tiny_borders", "A_PB/A_b 0.001 (segments <= r pi/6 = 0.0187)", WET,
-          {"plateau_borders.area_ratio": 0.001, "numerics.segment_min": 0.006,
+          {"plateau_borders.area_ratio": 0.001, **PAPER, "numerics.segment_min": 0.006,
            "numerics.segment_max": 0.018, "numerics.dt": 1.6e-5}, _v(2.0, 0.3)),
     _case("large_borders", "A_PB/A_b 0.04 (largest that fits: 0.042)", COARSE, WET,
           {"plateau_borders.area_ratio": 0.04}, _v(2.0, 0.5)),
     _case("theta_max", "contact angle 1.0 (top of the range)", COARSE, WET,
           {"plateau_borders.contact_angle": 1.0}, _v(2.0, 0.5)),
-    _case("theta_min", "contact angle 0.05 (bottom of the range), dt 1e-5", COARSE, WET,
-          {"plateau_borders.contact_angle": 0.05, "numerics.dt": 1e-5}, _v(2.0, 0.1)),
-    _case("theta_min_dt4e-5", "contact angle 0.05 at dt 4e-5: above its stability limit",
+    _case("theta_min", "contact angle 0.1 (bottom of the range)", COARSE, WET,
+          {"plateau_borders.contact_angle": 0.1}, _v(2.0, 0.1)),
+    _case("theta_below_range", "contact angle 0.05: refused (both schemes fail there)",
           COARSE, WET, {"plateau_borders.contact_angle": 0.05}, _v(2.0, 0.1)),
     _case("fine_segments", "segments 0.0025-0.0075, dt 3e-6",
-          {"numerics.segment_min": 0.0025, "numerics.segment_max": 0.0075, "numerics.dt": 3e-6},
+          {**PAPER, "numerics.segment_min": 0.0025, "numerics.segment_max": 0.0075,
+           "numerics.dt": 3e-6},
           _v(2.0, 0.015)),
     _case("coarse_segments", "segments 0.04-0.12 (~5 per lens film), dt 6e-4",
-          {"numerics.segment_min": 0.04, "numerics.segment_max": 0.12, "numerics.dt": 6e-4},
+          {**PAPER, "numerics.segment_min": 0.04, "numerics.segment_max": 0.12,
+           "numerics.dt": 6e-4},
           _v(2.0, 5.0)),
     _case("long_t10", "t = 10, segments 0.02-0.06, dt 1.6e-4 (steady rule off)",
-          {"numerics.segment_min": 0.02, "numerics.segment_max": 0.06, "numerics.dt": 1.6e-4,
-           "numerics.steady_tol": 1e-9}, _v(2.0, 10.0)),
+          {**PAPER, "numerics.segment_min": 0.02, "numerics.segment_max": 0.06,
+           "numerics.dt": 1.6e-4, "numerics.steady_tol": 1e-9}, _v(2.0, 10.0)),
     # ---- slow: the same categories, longer
     _case("dry_0.99Vc_long", "at the fold, to t = 8", COARSE, _v(0.99 * VC_DRY, 8.0),
           slow=True),
@@ -331,13 +336,13 @@ def test_largest_allowed_border_range_end_is_refused_before_running():
                                           "plateau_borders.area_ratio": 0.05})
 
 
-def test_smallest_contact_angle_at_a_large_step_stops_with_mesh_oscillation(matrix):
-    # dt 4e-5 passes validation (0.4 segment_min^2) but is above the stability limit at
-    # theta = 0.05: the running script's guard ends it 'failed' at once, with the reason
-    s = matrix["theta_min_dt4e-5"]
-    assert s["status"] == "failed" and s["reason"] == "mesh_oscillation", s
-    # (measured t = 0.007 and 0.091 on two versions of the templates): before t_max
-    assert s["exception"] == "SimulationFailed" and s["t_end"] < 0.1 - 1e-3
+def test_contact_angle_below_the_range_is_refused_before_running(matrix):
+    # theta = 0.05 (the old bottom of the range): the explicit scheme wobbled the lens area by
+    # 1e-4 at dt 1e-5, failed its area guard at 5e-6 and mesh_oscillation at 2e-5 and 4e-5;
+    # the default protocol failed mesh_oscillation at t = 0.008. Now refused, naming the range
+    s = matrix["theta_below_range"]
+    assert s["status"] == "refused", s
+    assert "plateau_borders.contact_angle" in s["reason"] and "[0.1, 1.0]" in s["reason"]
 
 
 def test_fine_segments_stay_in_range_and_conserve_area(matrix):
