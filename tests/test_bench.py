@@ -64,3 +64,23 @@ def test_error_falls_with_refinement(quick: Path) -> None:
     assert pd_falls or h_falls
     # the P_d error of the coarse mesh is clearly resolved (about 1 %), not noise
     assert 3e-3 < coarse["err_drive_pressure"] < 3e-2
+
+
+def test_protocols_quick_compares_fast_with_fine(tmp_path):
+    """bench/protocols.py --quick: the same files as the full comparison, and what it
+    measures could fail: fine must be the more expensive protocol and the wrapper's own
+    share of a run small."""
+    path = BENCH.parent / "protocols.py"
+    spec = importlib.util.spec_from_file_location("protocols", path)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    sys.modules["protocols"] = module
+    spec.loader.exec_module(module)
+    out = tmp_path / "results"
+    assert module.main(["--quick", "--out", str(out), "--runs", str(tmp_path / "runs")]) == 0
+    for name in ("quick_protocols.csv", "quick_protocols.md", "quick_protocols.png"):
+        assert (out / name).stat().st_size > 0, name
+    table = pd.read_csv(out / "quick_protocols.csv")
+    cpu = table.groupby("protocol")["cpu_s"].median()
+    assert cpu["fine"] > 2 * cpu["fast"], cpu
+    assert (table["overhead"] < 0.2).all(), table["overhead"]
