@@ -151,7 +151,10 @@ def run_cases(cases: list[Case], root: Path, workers: int = 2) -> dict[str, dict
 
 def _cost(case: Case) -> float:
     """Rough CPU cost: steps times points (about 1/segment_min), wet lenses twice."""
-    n = case.scene.numerics
+    try:
+        n = case.scene.numerics
+    except SceneError:
+        return 0.0  # refused before running: costs nothing
     return n.t_max / n.dt / n.segment_min * (2.0 if case.scene.wet else 1.0)
 
 
