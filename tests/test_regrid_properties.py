@@ -14,8 +14,10 @@ from evolver_wrap.scene import DEFAULT_SCENE, SceneError
 CORNERS = {"dry": {1: 1, 2: 3}, "wet": {1: 3, 2: 6, 4: 3}}
 
 
-@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow,
-                                                                HealthCheck.function_scoped_fixture])
+# derandomize: the same examples on every machine (a CI run must not meet a scene this
+# machine never tried); each run is bounded by numerics.timeout_s
+@settings(max_examples=8, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
 @given(area=st.floats(0.074, 0.295), velocity=st.floats(0.5, 3.0),
        ratio=st.sampled_from([0.0, 0.005, 0.01, 0.02]), theta=st.floats(0.11, 0.43),
        preset=st.sampled_from(["paper", "fast"]))
@@ -24,7 +26,7 @@ def test_regridding_keeps_corners_and_segment_range(tmp_path_factory, area, velo
     # paper: the explicit scheme on a coarse uniform mesh; fast: the default graded mesh
     o = {"lens.area": area, "drive.velocity": velocity, "numerics.t_max": 0.06,
          "numerics.dump_interval": 0.02, "numerics.minimise_rounds": 3,
-         "numerics.preset": preset}
+         "numerics.preset": preset, "numerics.timeout_s": 120.0}
     if preset == "paper":
         o.update({"numerics.segment_min": 0.01, "numerics.segment_max": 0.03,
                   "numerics.dt": 4e-5})
