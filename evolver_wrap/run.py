@@ -315,6 +315,11 @@ def _warm_start_source(scene: Scene, path: Path) -> Run:
     if not scene.dynamic or src.status not in ("steady", "t_max"):
         raise RunDirectoryError(f"warm start: {path} is {src.status}; a driven scene can start "
                                 "only from a steady or t_max run")
+    # the source's dump carries its procedures: they must be this package's
+    if src.manifest.get("template_digest") != template_digest():
+        raise RunDirectoryError(f"warm start: {path} was run with other templates "
+                                f"(digest {src.manifest.get('template_digest')}, now "
+                                f"{template_digest()}); run it again first")
     a, b = _flat(src.scene), _flat(scene)
     differ = sorted(k for k in set(a) | set(b)
                     if a.get(k) != b.get(k) and k not in WARM_START_FREE)

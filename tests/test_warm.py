@@ -44,3 +44,17 @@ def test_warm_start_refuses_a_source_that_does_not_fit(source, tmp_path):
         run(paper, tmp_path / "b", progress=False, warm_start=source.path)
     with pytest.raises(RunDirectoryError, match="not a run directory"):
         run(DEFAULT_SCENE, tmp_path / "c", progress=False, warm_start=tmp_path)
+
+
+def test_warm_start_refuses_a_source_run_with_other_templates(source, tmp_path):
+    import shutil
+
+    from evolver_wrap.files import atomic_write_json, read_json
+
+    stale = tmp_path / "stale"
+    shutil.copytree(source.path, stale)
+    manifest = read_json(stale / "manifest.json")
+    manifest["template_digest"] = "0000000000000000"
+    atomic_write_json(stale / "manifest.json", manifest)
+    with pytest.raises(RunDirectoryError, match="other templates"):
+        run(DEFAULT_SCENE, tmp_path / "w", progress=False, warm_start=stale)
