@@ -4,10 +4,9 @@ Conventions (dimensionless, as in Vitasari & Cox): channel walls at y=0 (the len
 wall) and y=H; flow in +x; film tension 1; drag coefficient 1.
 """
 
-__version__ = "0.1.0"
-
-from .run import Run, run  # noqa: E402
-from .scene import Channel, Drive, Lens, Numerics, Scene, SceneError  # noqa: E402
+from .run import Run, run
+from .scene import Channel, Drive, Lens, Numerics, Scene, SceneError
+from .version import __version__
 
 __all__ = ["Channel", "Drive", "Lens", "Numerics", "Run", "Scene", "SceneError", "run",
            "__version__"]

@@ -3,21 +3,14 @@
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 
-from . import __version__
+from .cli_common import load_scene, print_json
 from .evolver import EvolverError
 from .run import Run, RunDirectoryError
-from .scene import DEFAULT_SCENE, PRESETS, Scene, SceneError, parse_override
-
-
-def load_scene(path: str | None, overrides: list[str]) -> Scene:
-    scene = Scene.from_toml(path) if path else DEFAULT_SCENE
-    if overrides:
-        scene = scene.with_overrides(dict(parse_override(o) for o in overrides))
-    return scene
+from .scene import PRESETS, SceneError
+from .version import __version__
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -35,7 +28,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     s = r.summary
     keys = ["status", "height", "phi", "drive_pressure", "lens_pressure", "lens_area",
             "lens_area_drift", "t_end", "steps", "wall_s"]
-    print(json.dumps({k: s.get(k) for k in keys}, indent=2))
+    print_json({k: s.get(k) for k in keys})
     _say(args, f"run directory: {out}")
     return 0 if s.get("status") != "failed" else 1
 
@@ -55,9 +48,8 @@ def cmd_resume(args: argparse.Namespace) -> int:
     from .run import resume
 
     r = resume(args.run_dir, t_max=args.t_max, command=sys.argv)
-    print(json.dumps({k: r.summary.get(k) for k in ("status", "height", "phi",
-                                                      "drive_pressure", "t_end", "steps")},
-                     indent=2))
+    print_json({k: r.summary.get(k) for k in ("status", "height", "phi", "drive_pressure",
+                                              "t_end", "steps")})
     return 0 if r.summary.get("status") != "failed" else 1
 
 
@@ -66,17 +58,23 @@ def cmd_theory(args: argparse.Namespace) -> int:
 
     if args.critical:
         res = theory.critical_velocity(args.area)
-        print(json.dumps({"area": args.area, "critical_velocity": res.velocity,
-                          "height": res.height, "phi": res.phi,
-                          "drive_pressure": res.drive_pressure, "reason": res.reason}, indent=2))
+        print_json({"area": args.area, "critical_velocity": res.velocity,
+                    "height": res.height, "phi": res.phi,
+                    "drive_pressure": res.drive_pressure, "reason": res.reason})
         return 0
     try:
         res = theory.steady_lens(args.area, args.velocity)
     except theory.NoSteadyState as exc:
-        print(json.dumps({"area": args.area, "velocity": args.velocity,
-                          "status": "no_steady_state", "message": str(exc)}, indent=2))
-        return 1
-    print(json.dumps(res.as_dict(), indent=2))
+        print_json({"area": args.area, "velocity": args.velocity,
+                    "status": "no_steady_state", "message": str(exc)})
+        return 2
+    d = res.as_dict()
+    if d.get("status") != "ok":
+        # no steady lens at this velocity (above the fold): exit 2, like any command that
+        # could not give its answer; the undefined numbers are null, with the reason
+        print_json(d, reason=str(d.get("status")))
+        return 2
+    print_json(d)
     return 0
 
 

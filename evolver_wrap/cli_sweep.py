@@ -10,14 +10,14 @@
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 
+from .cli_common import load_scene, print_json
+from .scene import Scene
 
-def _load_scene(args: argparse.Namespace):  # -> Scene (import kept lazy for start-up time)
-    from .cli import load_scene
 
+def _load_scene(args: argparse.Namespace) -> Scene:
     return load_scene(args.scene, args.set)
 
 
@@ -34,8 +34,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
                   continuation=args.continuation)
     counts = table["status"].value_counts().to_dict() if len(table) else {}
     n_cached = int(table["cached"].sum()) if len(table) else 0
-    print(json.dumps({"points": len(table), "status": counts, "cached": n_cached,
-                      "results": str(out / "results.csv")}, indent=2))
+    print_json({"points": len(table), "status": counts, "cached": n_cached,
+                "results": str(out / "results.csv")})
     if "locked" in counts and not args.quiet:
         print(f"evolver-wrap: {counts['locked']} point(s) were being run by another process "
               "and were skipped; run the same command again to collect them", file=sys.stderr)
@@ -60,7 +60,7 @@ def cmd_critical(args: argparse.Namespace) -> int:
     d = res.as_dict()
     d["runs"] = [(t.velocity, t.t_max, t.status) for t in res.trials]
     d.pop("trials")
-    print(json.dumps(d, indent=2))
+    print_json(d)
     return 0 if res.converged else 1
 
 

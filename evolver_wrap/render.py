@@ -8,20 +8,28 @@ viscous stepping at all.
 from __future__ import annotations
 
 import hashlib
-import os
+from importlib import resources
 from dataclasses import dataclass
 from pathlib import Path
 
 import jinja2
 
-from . import __version__
 from .geometry import APEX, DRIVING, JUNCTION, LENS, Mesh, dry_lens_mesh, wet_lens_mesh
 from .scene import Scene
+from .version import __version__
 
-#: Where templates/ and fe_scripts/ live (the repository root; override with
-#: EVOLVER_WRAP_ROOT when the package is installed elsewhere).
-ROOT = Path(os.environ.get("EVOLVER_WRAP_ROOT", Path(__file__).resolve().parent.parent))
-TEMPLATE_DIRS = [ROOT / "templates", ROOT / "fe_scripts"]
+#: The template folders, found through the package (package data: the top-level templates/
+#: and fe_scripts/ folders are installed as these subpackages, see pyproject.toml).
+TEMPLATE_PACKAGES = ("evolver_wrap.templates", "evolver_wrap.fe_scripts")
+
+
+def template_dirs() -> list[Path]:
+    """The folders holding the Jinja templates of the installed package (the same files in
+    an editable install and in a wheel)."""
+    return [Path(str(resources.files(pkg))) for pkg in TEMPLATE_PACKAGES]
+
+
+TEMPLATE_DIRS = template_dirs()
 
 DATAFILE = "lens.fe"
 SCRIPT = "run.cmd"
@@ -154,7 +162,7 @@ def template_digest() -> str:
     h = hashlib.sha256()
     for d in TEMPLATE_DIRS:
         for p in sorted(d.rglob("*.j2")):
-            h.update(p.relative_to(ROOT).as_posix().encode())
+            h.update(f"{d.name}/{p.relative_to(d).as_posix()}".encode())
             h.update(p.read_bytes())
     return h.hexdigest()[:16]
 

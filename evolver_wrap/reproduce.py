@@ -19,7 +19,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from .dump import film_polylines  # noqa: E402
-from .files import atomic_write_text  # noqa: E402
+from .files import write_table  # noqa: E402
 from .run import Run  # noqa: E402
 from .scene import DEFAULT_SCENE, Scene  # noqa: E402
 from .sweep import Point, run_points  # noqa: E402
@@ -173,7 +173,7 @@ def _series(out: Path, name: str, runs: dict[str, Run], title: str, **kw: Any) -
     d = out / name
     d.mkdir(parents=True, exist_ok=True)
     table = _series_figure(runs, d / f"{name}.png", title, **kw)
-    atomic_write_text(d / f"{name}.csv", table.to_csv(index=False))
+    write_table(d / f"{name}.csv", table)
     return [d / f"{name}.png", d / f"{name}.csv"]
 
 
@@ -182,7 +182,7 @@ def _save(out: Path, name: str, fig: plt.Figure, table: pd.DataFrame) -> list[Pa
     d.mkdir(parents=True, exist_ok=True)
     fig.savefig(d / f"{name}.png", dpi=130)
     plt.close(fig)
-    atomic_write_text(d / f"{name}.csv", table.to_csv(index=False))
+    write_table(d / f"{name}.csv", table)
     return [d / f"{name}.png", d / f"{name}.csv"]
 
 

@@ -31,7 +31,6 @@ from typing import Any
 
 import pandas as pd
 
-from . import __version__
 from .analysis import summarise
 from .dump import Dump, DumpParseError, parse_dump
 from .evolver import (
@@ -57,6 +56,7 @@ from .render import (
     template_digest,
 )
 from .scene import Scene
+from .version import __version__
 
 SCENE_FILE = "scene.toml"
 LOG_FILE = "evolver.log"

@@ -14,7 +14,7 @@ import numpy as np
 import pandas as pd
 
 from . import theory
-from .files import atomic_write_text
+from .files import write_table
 from .scene import DEFAULT_SCENE, Scene, parse_override
 from .sweep import Point, run_points
 
@@ -65,7 +65,7 @@ def validate(areas: Sequence[float] = (0.205,), out: Path = Path("runs/validate"
                 row[f"{k}_rel_err"] = row[k] / row[f"{k}_theory"] - 1
         rows.append(row)
     table = pd.DataFrame(rows)
-    atomic_write_text(out / "validation.csv", table.to_csv(index=False))
+    write_table(out / "validation.csv", table)
     plot_fig2(table, out / "fig2.png")
     return table
 

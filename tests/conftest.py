@@ -1,21 +1,41 @@
-"""Shared fixtures. Tests run the real Surface Evolver (Debian package evolver-nox)."""
+"""Shared fixtures. Physics tests run the real Surface Evolver (Debian package evolver-nox);
+they carry the marker ``evolver`` and are skipped, saying why, where no binary is found.
+``pytest -m "not evolver"`` runs the rest (theory, scene, dumps, rendering, bookkeeping)."""
 
 from __future__ import annotations
 
-import shutil
 from pathlib import Path
 
 import pytest
 
+from evolver_wrap.evolver import EvolverNotFound, find_binary
 from evolver_wrap.scene import PRESETS, Numerics, Scene
 
 FIXTURES = Path(__file__).parent / "fixtures"
 
+#: Fixtures that start Evolver: a test using one needs the binary whatever its own marks.
+EVOLVER_FIXTURES = {"static_run", "steady_run"}
+
+
+def _missing_evolver() -> str | None:
+    try:
+        find_binary("d")
+    except EvolverNotFound as exc:
+        return str(exc)
+    return None
+
 
 def pytest_collection_modifyitems(config, items):
-    if shutil.which("evolver-nox-d") is None:
-        pytest.exit("Surface Evolver (evolver-nox-d) is not installed: "
-                    "sudo apt-get install evolver-nox", returncode=3)
+    for item in items:
+        if EVOLVER_FIXTURES & set(getattr(item, "fixturenames", ())):
+            item.add_marker(pytest.mark.evolver)
+    missing = _missing_evolver()
+    if missing is None:
+        return
+    skip = pytest.mark.skip(reason=f"needs the Surface Evolver binary, not found: {missing}")
+    for item in items:
+        if item.get_closest_marker("evolver"):
+            item.add_marker(skip)
 
 
 @pytest.fixture(scope="session")

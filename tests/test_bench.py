@@ -39,6 +39,7 @@ def quick(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return out / "results"
 
 
+@pytest.mark.evolver
 def test_quick_writes_files(quick: Path) -> None:
     for name in ("quick_accuracy_vs_time.csv", "quick_accuracy_vs_time.png",
                  "quick_table.md", "quick_convergence.csv"):
@@ -53,6 +54,7 @@ def test_quick_writes_files(quick: Path) -> None:
     assert table["wet"].any() and (~table["wet"]).any()
 
 
+@pytest.mark.evolver
 def test_error_falls_with_refinement(quick: Path) -> None:
     table = pd.read_csv(quick / "quick_accuracy_vs_time.csv")
     space = table[table["groups"].str.contains("space")].sort_values("segment_min")
@@ -66,6 +68,7 @@ def test_error_falls_with_refinement(quick: Path) -> None:
     assert 3e-3 < coarse["err_drive_pressure"] < 3e-2
 
 
+@pytest.mark.evolver
 def test_protocols_quick_compares_fast_with_fine(tmp_path):
     """bench/protocols.py --quick: the same files as the full comparison, and what it
     measures could fail: fine must be the more expensive protocol and the wrapper's own

@@ -38,6 +38,7 @@ def dry_search(tmp_path_factory):
     return scene, out, res
 
 
+@pytest.mark.evolver
 def test_dry_critical_velocity_agrees_with_theory(dry_search):
     _, _, res = dry_search
     vc = theory.critical_velocity(0.205).velocity
@@ -51,6 +52,7 @@ def test_dry_critical_velocity_agrees_with_theory(dry_search):
     assert abs(res.velocity / vc - 1) < res.tol + COARSE_ERROR
 
 
+@pytest.mark.evolver
 def test_critical_json_records_every_run(dry_search):
     scene, out, res = dry_search
     doc = read_json(out / "critical.json")
@@ -67,6 +69,7 @@ def test_critical_json_records_every_run(dry_search):
         assert read_json(f"{r['run_dir']}/summary.json")["status"] == r["status"]
 
 
+@pytest.mark.evolver
 def test_repeated_search_reuses_its_runs(dry_search, capsys):
     scene, out, res = dry_search
     t0 = time.monotonic()
@@ -83,6 +86,7 @@ def test_repeated_search_reuses_its_runs(dry_search, capsys):
     assert (again.v_lo, again.v_hi, again.velocity) == (res.v_lo, res.v_hi, res.velocity)
 
 
+@pytest.mark.evolver
 def test_undecided_runs_are_extended_once_then_reported(tmp_path):
     # t_max far too short to decide anything: every run ends t_max
     scene = DEFAULT_SCENE.with_overrides({**CHEAP, "numerics.t_max": 0.02})

@@ -84,6 +84,7 @@ def test_aitken_limit_of_a_geometric_approach():
     assert aitken_limit(1.0, 1.1, 1.3) == 1.3 and aitken_limit(1.0, 1.1, 1.05) == 1.05
 
 
+@pytest.mark.evolver
 def test_extrapolated_stop_rule_waits_near_the_fold_and_lands_on_the_long_run(tmp_path):
     """At 0.9 V_c the window rule stops with h still relaxing; the extrapolated rule stops
     when the estimated rest is below steady_tol and reports the extrapolated limit. Measured

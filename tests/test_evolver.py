@@ -70,17 +70,20 @@ def _launch(tmp_path, script: str, timeout: float = 30.0):
     return launch(find_binary("d"), "t.fe", "t.cmd", tmp_path, tmp_path / "log", timeout)
 
 
+@pytest.mark.evolver
 def test_syntax_error_is_a_script_error_with_line(tmp_path):
     with pytest.raises(EvolverScriptError, match=r"t\.cmd line \d+") as exc:
         _launch(tmp_path, "xx := 1\nyy := (1 +\nquit\n")
     assert exc.value.log == tmp_path / "log" and exc.value.log.exists()
 
 
+@pytest.mark.evolver
 def test_runtime_error(tmp_path):
     with pytest.raises(EvolverRuntimeError, match="exit code"):
         _launch(tmp_path, "xx := 1/0\nquit\n")
 
 
+@pytest.mark.evolver
 def test_timeout_kills_the_process(tmp_path):
     t0 = time.monotonic()
     with pytest.raises(EvolverTimeout, match="wall-clock limit"):
@@ -88,6 +91,7 @@ def test_timeout_kills_the_process(tmp_path):
     assert time.monotonic() - t0 < 10
 
 
+@pytest.mark.evolver
 def test_streams_lines_and_measures_cpu(tmp_path):
     lines = []
     (tmp_path / "t.fe").write_text(TINY)
@@ -98,6 +102,7 @@ def test_streams_lines_and_measures_cpu(tmp_path):
     assert res.cpu_s >= 0 and res.wall_s > 0
 
 
+@pytest.mark.evolver
 def test_timeout_of_a_run_keeps_directory_and_says_failed(tmp_path):
     scene = DEFAULT_SCENE.with_overrides({"numerics.timeout_s": 4.0, "numerics.t_max": 50.0,
                                          "numerics.dump_interval": 0.01,
@@ -113,6 +118,7 @@ def test_timeout_of_a_run_keeps_directory_and_says_failed(tmp_path):
     assert r.dumps(), "the periodic dumps survive"
 
 
+@pytest.mark.evolver
 def test_evolver_killed_mid_run(tmp_path):
     """SIGKILL to Evolver: the directory keeps log, rows and dumps; status failed, reason."""
     scene = Scene(numerics=Numerics(t_max=50.0, dump_interval=0.01))

@@ -72,6 +72,7 @@ def reference(tmp_path_factory):
     return r
 
 
+@pytest.mark.evolver
 @pytest.mark.skipif(os.geteuid() != 0, reason="mounting a tmpfs needs root")
 def test_disk_full_mid_run_keeps_log_last_dump_and_says_so_then_resumes(reference, tmp_path):
     # room for the reserve and the run to about T_REF, not for T_MAX
@@ -120,6 +121,7 @@ def test_disk_full_mid_run_keeps_log_last_dump_and_says_so_then_resumes(referenc
         assert np.allclose(got["height"], ref["height"], rtol=1e-12, atol=0)
 
 
+@pytest.mark.evolver
 @pytest.mark.skipif(os.geteuid() != 0, reason="mounting a tmpfs needs root")
 def test_no_room_to_start_is_a_clear_error(tmp_path, capsys):
     with _tmpfs(tmp_path / "disk", 64 * 1024) as disk:
@@ -130,6 +132,7 @@ def test_no_room_to_start_is_a_clear_error(tmp_path, capsys):
         assert code == 2 and "disk full" in err and "Traceback" not in err
 
 
+@pytest.mark.evolver
 def test_file_size_limit_stops_the_run_with_a_clear_status(tmp_path):
     # RLIMIT_FSIZE below the size the log reaches: the wrapper's write fails with EFBIG
     # (Python ignores SIGXFSZ); Evolver inherits the limit but its files stay below it

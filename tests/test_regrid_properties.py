@@ -4,12 +4,15 @@ corner is ever deleted and no segment leaves the allowed range (beyond one step'
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from evolver_wrap.dump import edge_lengths, parse_dump
 from evolver_wrap.run import run
 from evolver_wrap.scene import DEFAULT_SCENE, SceneError
+
+pytestmark = pytest.mark.evolver
 
 CORNERS = {"dry": {1: 1, 2: 3}, "wet": {1: 3, 2: 6, 4: 3}}
 

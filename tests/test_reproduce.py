@@ -15,6 +15,7 @@ def quick_figures(tmp_path_factory):
     return out, reproduce(["fig3", "fig4", "fig5", "fig6"], out, quick=True)
 
 
+@pytest.mark.evolver
 def test_every_figure_writes_png_and_csv(quick_figures):
     out, files = quick_figures
     for n in ("fig3", "fig4", "fig5", "fig6"):
@@ -24,6 +25,7 @@ def test_every_figure_writes_png_and_csv(quick_figures):
         assert len(pd.read_csv(csv)) > 10
 
 
+@pytest.mark.evolver
 def test_figures_share_runs_and_second_call_runs_nothing(quick_figures):
     out, _ = quick_figures
     runs = sorted(p.name for p in (out / "runs-quick").iterdir() if p.is_dir())
@@ -35,6 +37,7 @@ def test_figures_share_runs_and_second_call_runs_nothing(quick_figures):
     assert before == after
 
 
+@pytest.mark.evolver
 def test_fig4_trend_wet_lens_starts_higher(quick_figures):
     out, _ = quick_figures
     t = pd.read_csv(out / "fig4" / "fig4.csv")

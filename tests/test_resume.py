@@ -14,6 +14,8 @@ from evolver_wrap.evolver import EvolverRuntimeError
 from evolver_wrap.run import Run, RunDirectoryError, resume, run
 from evolver_wrap.scene import DEFAULT_SCENE, Scene
 
+pytestmark = pytest.mark.evolver
+
 SCENE = DEFAULT_SCENE.with_overrides({"numerics.preset": "paper", "numerics.segment_min": 0.01,
                                       "numerics.segment_max": 0.03, "numerics.dt": 2e-5,
                                       "numerics.t_max": 0.3, "numerics.dump_interval": 0.05})

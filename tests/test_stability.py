@@ -22,6 +22,7 @@ def test_step_above_stability_limit_is_refused_with_the_limit():
     PAPER.with_overrides({"numerics.dt": 1e-5}).validate()
 
 
+@pytest.mark.evolver
 def test_running_script_detects_the_zig_zag(tmp_path):
     # dt = 1.2 segment_min^2: built without validation, rendered and launched directly
     scene = Scene(numerics=ZIGZAG)
@@ -36,6 +37,7 @@ def test_running_script_detects_the_zig_zag(tmp_path):
     assert status == ["STATUS failed mesh_oscillation"], status
 
 
+@pytest.mark.evolver
 def test_a_run_that_stops_itself_raises_with_the_reason_and_keeps_its_files(tmp_path):
     from evolver_wrap.evolver import SimulationFailed
     from evolver_wrap.run import Run, _execute, prepare_directory

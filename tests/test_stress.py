@@ -210,6 +210,7 @@ def _common(s: dict[str, Any]) -> None:
 # ------------------------------------------------------------------ near critical
 
 
+@pytest.mark.evolver
 def test_dry_below_critical_is_steady_at_the_theory_height(matrix):
     s = matrix["dry_0.95Vc"]
     _common(s)
@@ -221,6 +222,7 @@ def test_dry_below_critical_is_steady_at_the_theory_height(matrix):
     assert "t_detached" not in s
 
 
+@pytest.mark.evolver
 def test_dry_at_the_fold_creeps_without_detaching(matrix):
     s = matrix["dry_0.99Vc"]
     _common(s)
@@ -234,6 +236,7 @@ def test_dry_at_the_fold_creeps_without_detaching(matrix):
     assert early < late < 0 and abs(late) < 0.3 * abs(early), (early, late)
 
 
+@pytest.mark.evolver
 def test_dry_above_critical_detaches_with_the_time_recorded(matrix):
     s = matrix["dry_1.05Vc"]
     _common(s)
@@ -256,6 +259,7 @@ def test_wet_below_critical_is_steady(slow_matrix):
     assert s["border_area_drift"] < 1e-3
 
 
+@pytest.mark.evolver
 def test_wet_at_the_fold_creeps_without_detaching(matrix):
     s = matrix["wet_0.99Vc"]
     _common(s)
@@ -268,6 +272,7 @@ def test_wet_at_the_fold_creeps_without_detaching(matrix):
     assert s["border_area_drift"] < 1e-3
 
 
+@pytest.mark.evolver
 def test_wet_above_critical_detaches_when_the_borders_meet(matrix):
     s = matrix["wet_1.05Vc"]
     _common(s)
@@ -280,6 +285,7 @@ def test_wet_above_critical_detaches_when_the_borders_meet(matrix):
     assert s["height"] > 0.05, s
 
 
+@pytest.mark.evolver
 def test_default_protocol_near_and_above_critical(matrix):
     # measured: steady at t = 2.8 with the theory's V at the simulated height 0.42 % below
     # V_d (the coarse explicit runs above: 1.5 %); detached at t = 2.80
@@ -306,6 +312,7 @@ def test_default_protocol_near_and_above_critical(matrix):
 # ------------------------------------------------------------------ extremes
 
 
+@pytest.mark.evolver
 @pytest.mark.parametrize("name,area", [("small_lens_0.95Vc", 0.074),
                                        ("large_lens_0.95Vc", 0.295)])
 def test_smallest_and_largest_lens_are_steady_near_their_critical_velocity(matrix, name, area):
@@ -316,6 +323,7 @@ def test_smallest_and_largest_lens_are_steady_near_their_critical_velocity(matri
     assert abs(v_star / s["velocity"] - 1) < 0.03, (v_star, s)
 
 
+@pytest.mark.evolver
 @pytest.mark.parametrize("name", ["tiny_borders", "large_borders", "theta_max", "theta_min"])
 def test_extreme_borders_and_contact_angles_run_and_keep_their_areas(matrix, name):
     s = matrix[name]
@@ -348,6 +356,7 @@ def test_contact_angle_below_the_range_is_refused_before_running(matrix):
     assert "plateau_borders.contact_angle" in s["reason"] and "[0.1, 1.0]" in s["reason"]
 
 
+@pytest.mark.evolver
 def test_fine_segments_stay_in_range_and_conserve_area(matrix):
     s = matrix["fine_segments"]
     _common(s)
@@ -358,6 +367,7 @@ def test_fine_segments_stay_in_range_and_conserve_area(matrix):
     assert abs(s["lens_area_drift"]) < 1e-5 and s["n_vertices"] > 300
 
 
+@pytest.mark.evolver
 def test_coarse_segments_hold_the_theory_height_but_stay_too_noisy_for_the_steady_rule(matrix):
     s = matrix["coarse_segments"]
     _common(s)
@@ -372,6 +382,7 @@ def test_coarse_segments_hold_the_theory_height_but_stay_too_noisy_for_the_stead
     assert ts["n_vertices"].max() < 40
 
 
+@pytest.mark.evolver
 def test_long_run_has_no_drift_and_no_vertex_growth(matrix):
     s = matrix["long_t10"]
     _common(s)

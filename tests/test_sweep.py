@@ -110,6 +110,7 @@ def local_sweep(tmp_path_factory):
     return out, table, time.monotonic() - t0
 
 
+@pytest.mark.evolver
 def test_sweep_writes_one_directory_per_point_and_the_table(local_sweep):
     out, table, _ = local_sweep
     assert len(table) == 4
@@ -132,6 +133,7 @@ def test_sweep_writes_one_directory_per_point_and_the_table(local_sweep):
     assert not list(out.glob(".results.csv*"))  # no temporary file left behind
 
 
+@pytest.mark.evolver
 def test_rerun_runs_nothing(local_sweep, capsys):
     out, first, _ = local_sweep
     manifests = {d: os.stat(os.path.join(d, "manifest.json")).st_mtime_ns
@@ -147,6 +149,7 @@ def test_rerun_runs_nothing(local_sweep, capsys):
                                   again.drop(columns=["cached"]))
 
 
+@pytest.mark.evolver
 def test_missing_summary_or_interrupted_run_reruns_only_that_point(local_sweep):
     out, first, _ = local_sweep
     gone, killed = first["run_dir"].iloc[1], first["run_dir"].iloc[2]
@@ -164,6 +167,7 @@ def test_missing_summary_or_interrupted_run_reruns_only_that_point(local_sweep):
     pd.testing.assert_frame_equal(first[cols], again[cols])
 
 
+@pytest.mark.evolver
 def test_cli_sweep_same_command_is_cached(local_sweep, capsys):
     out, _, _ = local_sweep
     sets = [a for k, v in CHEAP.items() for a in ("--set", f"{k}={v}")]
@@ -175,6 +179,7 @@ def test_cli_sweep_same_command_is_cached(local_sweep, capsys):
                       "results": str(out / "results.csv")}
 
 
+@pytest.mark.evolver
 def test_failed_point_is_recorded_and_others_finish(tmp_path, capsys):
     out = tmp_path / "f"
     grid = {"numerics.timeout_s": [0.01, 600.0]}
@@ -200,6 +205,7 @@ _HOLDER = textwrap.dedent("""
 """)
 
 
+@pytest.mark.evolver
 def test_lock_keeps_a_second_writer_out(tmp_path):
     point = Point(BASE.with_overrides({"numerics.t_max": 0.02}), tmp_path / "p")
     holder = subprocess.Popen([sys.executable, "-c", _HOLDER, str(point.out)],
@@ -218,6 +224,7 @@ def test_lock_keeps_a_second_writer_out(tmp_path):
     assert cached(point) is not None
 
 
+@pytest.mark.evolver
 def test_waiting_for_a_lock_takes_the_holders_result(tmp_path):
     point = Point(BASE.with_overrides({"numerics.t_max": 0.02}), tmp_path / "p",
                   on_locked="wait")
@@ -234,6 +241,7 @@ def test_waiting_for_a_lock_takes_the_holders_result(tmp_path):
 
 
 # ---------------------------------------------------------------------------- Dask
+@pytest.mark.evolver
 def test_dask_local_cluster_gives_the_same_table(local_sweep, tmp_path, capsys):
     distributed = pytest.importorskip("distributed")
     out, local, _ = local_sweep
@@ -261,6 +269,7 @@ def test_velocity_chains_group_by_everything_but_the_velocity():
     assert velocity_chains(params) == [[1, 0], [3, 2]]
 
 
+@pytest.mark.evolver
 def test_continuation_sweep_gives_the_cold_steady_states_with_shorter_runs(tmp_path):
     # the default (fast) numerics: a few seconds per steady state
     grid = {"drive.velocity": [1.5, 2.0]}

@@ -16,6 +16,7 @@ def source(tmp_path_factory):
                progress=False)
 
 
+@pytest.mark.evolver
 def test_warm_start_reaches_the_cold_steady_state_sooner(source, tmp_path):
     v2 = DEFAULT_SCENE.with_overrides({"drive.velocity": 2.0})
     cold = run(v2, tmp_path / "cold", progress=False)
@@ -35,6 +36,7 @@ def test_warm_start_reaches_the_cold_steady_state_sooner(source, tmp_path):
     assert warm.scene.hash() == cold.scene.hash()
 
 
+@pytest.mark.evolver
 def test_warm_start_refuses_a_source_that_does_not_fit(source, tmp_path):
     other = DEFAULT_SCENE.with_overrides({"drive.velocity": 2.0, "lens.area": 0.131})
     with pytest.raises(RunDirectoryError, match="lens.area"):
@@ -46,6 +48,7 @@ def test_warm_start_refuses_a_source_that_does_not_fit(source, tmp_path):
         run(DEFAULT_SCENE, tmp_path / "c", progress=False, warm_start=tmp_path)
 
 
+@pytest.mark.evolver
 def test_warm_start_refuses_a_source_run_with_other_templates(source, tmp_path):
     import shutil
 

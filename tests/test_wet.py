@@ -53,6 +53,7 @@ def test_wet_scene_renders_border_blocks_only_when_wet():
     assert render(zero).script == dry.script
 
 
+@pytest.mark.evolver
 def test_static_borders_keep_their_areas_and_raise_the_lens(static_wet):
     heights = []
     for ratio, r in static_wet.items():
@@ -72,6 +73,7 @@ def test_static_borders_keep_their_areas_and_raise_the_lens(static_wet):
     assert 0.50033 < heights[0] < heights[1] < heights[2]
 
 
+@pytest.mark.evolver
 def test_every_region_keeps_its_area(wet_run):
     s = wet_run.summary
     assert s["status"] == "t_max", s
@@ -89,6 +91,7 @@ def test_every_region_keeps_its_area(wet_run):
     assert s["area_ratio"] == 0.01 and s["contact_angle"] == 0.18
 
 
+@pytest.mark.evolver
 def test_corner_angles_follow_their_rules_throughout(wet_run):
     theta = 0.18
     dumps = [p for t, p in wet_run.dumps() if t > 0]  # t=0 is the minimiser's shape
@@ -99,6 +102,7 @@ def test_corner_angles_follow_their_rules_throughout(wet_run):
         assert ang["error"].abs().max() < 0.01, ang
 
 
+@pytest.mark.evolver
 def test_driven_wet_lens_moves_and_deforms(wet_run):
     ts = wet_run.timeseries
     assert ts["height"].iloc[-1] < ts["height"].iloc[0]
@@ -106,6 +110,7 @@ def test_driven_wet_lens_moves_and_deforms(wet_run):
     assert (ts["drive_pressure"].iloc[10:] > 0).all()
 
 
+@pytest.mark.evolver
 def test_fast_wet_lens_detaches_when_the_leading_film_vanishes(tmp_path):
     # V_d = 4 is just under the dry critical velocity (4.05) but above the wet one: the bulk
     # border runs into the leading wall border (the leading lens film shrinks to nothing)
