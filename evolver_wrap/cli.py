@@ -8,7 +8,8 @@ from pathlib import Path
 
 from .cli_common import load_scene, print_json
 from .evolver import EvolverError
-from .run import Run, RunDirectoryError
+from .ownership import Interrupted, RunDirectoryError, interrupting_signals
+from .run import Run
 from .scene import PRESETS, SceneError
 from .version import __version__
 
@@ -175,14 +176,16 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
-        return args.func(args)
+        with interrupting_signals():  # SIGTERM/SIGHUP end the command as Ctrl-C does
+            return args.func(args)
     except (SceneError, EvolverError, RunDirectoryError, FileNotFoundError, ValueError) as exc:
         print(f"evolver-wrap: error: {exc}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print("evolver-wrap: interrupted; the run directory keeps what was done",
-              file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as exc:
+        why = f" by {exc}" if isinstance(exc, Interrupted) else ""
+        print(f"evolver-wrap: interrupted{why}; the run directory keeps what was done "
+              "(evolver-wrap resume RUN_DIR continues it)", file=sys.stderr)
+        return exc.exit_code if isinstance(exc, Interrupted) else 130
 
 
 if __name__ == "__main__":

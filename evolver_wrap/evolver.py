@@ -5,6 +5,7 @@ Everything else in the package talks to Evolver only through :func:`launch`.
 
 from __future__ import annotations
 
+import contextvars
 import errno
 import os
 import re
@@ -16,6 +17,8 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+
+from .ownership import die_with_parent
 
 INSTALL_HINT = (
     "install Surface Evolver with `sudo apt-get install evolver-nox` (Debian/Ubuntu: gives "
@@ -45,6 +48,15 @@ class EvolverRuntimeError(EvolverError):
 
 class EvolverTimeout(EvolverError):
     """The run exceeded its wall-clock limit and was killed."""
+
+
+class EvolverStalled(EvolverError):
+    """Evolver printed nothing for much longer than its own output rate implies (the
+    minimiser stuck inside one step): it was ended instead of waiting out the timeout."""
+
+
+class EvolverCancelled(EvolverError):
+    """The caller asked for the run to stop (a cancelled Dask future); Evolver was ended."""
 
 
 class OutputWriteError(EvolverError):
@@ -122,20 +134,93 @@ def command_line(binary: Path, script: str, datafile: str) -> list[str]:
     return [str(binary), "-x", "-f", script, datafile]
 
 
+#: Stall detection: once Evolver has printed STALL_WARMUP lines, a silence longer than
+#: max(STALL_MIN_S, STALL_FACTOR x the longest of the last STALL_WINDOW gaps between lines)
+#: ends it. Environment variables EVOLVER_WRAP_STALL_FACTOR / EVOLVER_WRAP_STALL_MIN_S
+#: override the defaults (e.g. on a cluster with slow nodes).
+STALL_FACTOR = 50.0
+STALL_MIN_S = 60.0
+STALL_WARMUP = 5
+STALL_WINDOW = 50
+
+#: A check the launcher polls while Evolver runs; True asks it to stop (see run_point: a
+#: cancelled Dask future). Context-local, so no signature above launch carries it.
+STOP_CHECK: contextvars.ContextVar[Callable[[], bool] | None] = contextvars.ContextVar(
+    "evolver_wrap_stop_check", default=None)
+
+
+def stall_settings() -> tuple[float, float]:
+    """(factor, minimum seconds) of the stall rule, from the environment or the defaults."""
+    def env(name: str, default: float) -> float:
+        text = os.environ.get(name)
+        if text is None:
+            return default
+        try:
+            value = float(text)
+        except ValueError:
+            raise ValueError(f"{name}={text!r} must be a positive number") from None
+        if not value > 0:
+            raise ValueError(f"{name}={text!r} must be a positive number")
+        return value
+
+    return env("EVOLVER_WRAP_STALL_FACTOR", STALL_FACTOR), env("EVOLVER_WRAP_STALL_MIN_S",
+                                                               STALL_MIN_S)
+
+
+class _Heartbeat:
+    """Times between output lines; says when a silence is a stall."""
+
+    def __init__(self, factor: float, min_s: float):
+        self.factor, self.min_s = factor, min_s
+        self.last = time.monotonic()
+        self.lines = 0
+        self.gaps: list[float] = []
+        self.lock = threading.Lock()
+
+    def beat(self) -> None:
+        now = time.monotonic()
+        with self.lock:
+            if self.lines >= 1:
+                self.gaps.append(now - self.last)
+                del self.gaps[:-STALL_WINDOW]
+            self.last = now
+            self.lines += 1
+
+    def limit(self) -> float | None:
+        """The silence (s) that counts as a stall; None before the rate is known."""
+        with self.lock:
+            if self.lines < STALL_WARMUP or not self.gaps:
+                return None
+            return max(self.min_s, self.factor * max(self.gaps))
+
+    def silence(self) -> float:
+        with self.lock:
+            return time.monotonic() - self.last
+
+
 def launch(binary: Path, datafile: str, script: str, cwd: Path, log_path: Path,
            timeout_s: float, on_line: Callable[[str], None] | None = None,
-           on_start: Callable[[int], None] | None = None, append: bool = False) -> LaunchResult:
+           on_start: Callable[[int], None] | None = None, append: bool = False,
+           keep_fds: tuple[int, ...] = ()) -> LaunchResult:
     """Run Evolver in ``cwd`` with stdin closed, streaming every output line to ``log_path``
-    and ``on_line``. Raises an :class:`EvolverError` subclass on any failure."""
+    and ``on_line``. Raises an :class:`EvolverError` subclass on any failure.
+
+    Evolver dies with the calling thread (parent-death signal), is ended when it stalls
+    (:class:`EvolverStalled`) or when :data:`STOP_CHECK` says so, and inherits ``keep_fds``
+    (the run directory's lock, so the lock is held while Evolver lives)."""
     cmd = command_line(binary, script, datafile)
     # line-buffer Evolver's stdout so progress streams (stdbuf is in coreutils)
     stdbuf = shutil.which("stdbuf")
     argv = [stdbuf, "-oL", *cmd] if stdbuf else cmd
+    factor, min_s = stall_settings()
+    heartbeat = _Heartbeat(factor, min_s)
+    should_stop = STOP_CHECK.get()
     start = time.monotonic()
     try:
         proc = subprocess.Popen(argv, cwd=cwd, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
                                 stderr=subprocess.STDOUT, text=True, bufsize=1,
-                                start_new_session=True)
+                                start_new_session=True, preexec_fn=die_with_parent(),
+                                pass_fds=keep_fds)
     except OSError as exc:
         raise EvolverNotFound(f"cannot start {binary}: {exc}; {INSTALL_HINT}") from exc
     tail: list[str] = []
@@ -158,6 +243,7 @@ def launch(binary: Path, datafile: str, script: str, cwd: Path, log_path: Path,
         assert proc.stdout is not None
         log = _open_log(log_path, append, stop)
         for line in proc.stdout:  # keep draining after a failure so Evolver never blocks
+            heartbeat.beat()
             if log is not None and not write_error:
                 try:
                     log.write(line)
@@ -177,6 +263,7 @@ def launch(binary: Path, datafile: str, script: str, cwd: Path, log_path: Path,
     reader.start()
     rusage = None
     status = 0
+    polls = 0
     try:
         _started(on_start, proc.pid, log_path)
         while True:
@@ -184,12 +271,23 @@ def launch(binary: Path, datafile: str, script: str, cwd: Path, log_path: Path,
             if pid:
                 break
             if time.monotonic() - start > timeout_s:
-                _kill(proc)
-                _, status, rusage = os.wait4(proc.pid, 0)
-                reader.join(5)
+                _end(proc, reader)
                 raise EvolverTimeout(
                     f"Evolver exceeded its wall-clock limit of {timeout_s:g} s and was killed "
                     "(raise numerics.timeout_s, or coarsen the scene)", log_path)
+            limit = heartbeat.limit()
+            if limit is not None and heartbeat.silence() > limit:
+                silent = heartbeat.silence()
+                _end(proc, reader)
+                raise EvolverStalled(
+                    f"stalled: Evolver printed nothing for {silent:.1f} s, more than "
+                    f"{limit:.1f} s = max({min_s:g} s, {factor:g} x the longest recent gap "
+                    "between its output lines); it was ended", log_path)
+            polls += 1
+            if should_stop is not None and polls % 25 == 0 and should_stop():
+                _end(proc, reader)
+                raise EvolverCancelled("cancelled: the caller asked the run to stop; Evolver "
+                                       "was ended", log_path)
             time.sleep(0.02)
     except BaseException:
         if proc.poll() is None:
@@ -207,6 +305,13 @@ def launch(binary: Path, datafile: str, script: str, cwd: Path, log_path: Path,
     if proc.returncode != 0:
         raise classify_failure(proc.returncode, "".join(tail), log_path)
     return LaunchResult(proc.returncode, wall, cpu, cmd)
+
+
+def _end(proc: subprocess.Popen, reader: threading.Thread) -> None:
+    """Kill Evolver, reap it, let the reader drain what it printed."""
+    _kill(proc)
+    os.wait4(proc.pid, 0)
+    reader.join(5)
 
 
 def _started(on_start: Callable[[int], None] | None, pid: int, log_path: Path) -> None:

@@ -8,8 +8,8 @@ viscous stepping at all.
 from __future__ import annotations
 
 import hashlib
-from importlib import resources
 from dataclasses import dataclass
+from importlib import resources
 from pathlib import Path
 
 import jinja2

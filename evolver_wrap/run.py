@@ -45,6 +45,15 @@ from .evolver import (
     version_banner,
 )
 from .files import atomic_write_json, atomic_write_text, read_json
+from .ownership import (
+    LOCK_FILE,
+    Interrupted,
+    RunDirectoryBusy,
+    RunDirectoryError,
+    RunLock,
+    interrupting_signals,
+    owned,
+)
 from .render import (
     DATAFILE,
     RESUME_SCRIPT,
@@ -66,8 +75,7 @@ MANIFEST_FILE = "manifest.json"
 DUMP_DIR = "dumps"
 
 
-class RunDirectoryError(RuntimeError):
-    """The run directory cannot be used (exists with another run in it, ...)."""
+__all__ = ["Run", "RunDirectoryBusy", "RunDirectoryError", "resume", "run"]
 
 
 @dataclass
@@ -95,10 +103,12 @@ class Run:
 
     @property
     def status(self) -> str:
-        """Run status; a 'running' run whose wrapper process is gone is 'interrupted'."""
+        """Run status; a 'running' run of which no process is left (its lock is free and
+        its wrapper is gone) is 'interrupted'."""
         m = self.manifest
         status = m.get("status", "missing")
-        if status == "running" and not _alive(m.get("wrapper_pid"), m.get("host")):
+        if status == "running" and not (owned(self.path)
+                                        or _alive(m.get("wrapper_pid"), m.get("host"))):
             return "interrupted"
         return status
 
@@ -239,13 +249,17 @@ def _tqdm_progress(t_max: float, label: str) -> tuple[Callable[[float], None], C
 
 
 def prepare_directory(out: Path, overwrite: bool) -> None:
-    if out.exists() and any(out.iterdir()):
+    """Empty ``out`` for a new run (the caller holds its lock, whose file stays)."""
+    entries = [p for p in out.iterdir() if p.name != LOCK_FILE] if out.exists() else []
+    if entries:
         if not overwrite:
             raise RunDirectoryError(
                 f"{out} already holds files; choose another --out or pass --force to replace it")
-        if Run(out).status == "running":
-            raise RunDirectoryError(f"{out} belongs to a run that is still going")
-        shutil.rmtree(out)
+        for p in entries:
+            if p.is_dir() and not p.is_symlink():
+                shutil.rmtree(p)
+            else:
+                p.unlink()
     (out / DUMP_DIR).mkdir(parents=True, exist_ok=True)
 
 
@@ -285,17 +299,20 @@ def run(scene: Scene, out: str | Path, *, overwrite: bool = False, progress: boo
         "status": "running",
     }
     source = _warm_start_source(scene, Path(warm_start)) if warm_start is not None else None
-    prepare_directory(out, overwrite)
-    with _setting_up(out, manifest):
-        reserve_space(out)
-        atomic_write_text(out / SCENE_FILE, scene.to_toml())
-        datafile = DATAFILE
-        if source is None:
-            render(scene).write(out)
-        else:
-            datafile = _write_warm_start(out, scene, source, manifest)
-        atomic_write_json(out / MANIFEST_FILE, manifest)
-    return _execute(out, scene, manifest, binary, datafile, SCRIPT, progress)
+    if out.exists() and any(p.name != LOCK_FILE for p in out.iterdir()) and not overwrite:
+        prepare_directory(out, overwrite)  # refuses, before taking anything
+    with RunLock(out) as lock:  # one owner: refused while any process of an old run lives
+        prepare_directory(out, overwrite)
+        with _setting_up(out, manifest):
+            reserve_space(out)
+            atomic_write_text(out / SCENE_FILE, scene.to_toml())
+            datafile = DATAFILE
+            if source is None:
+                render(scene).write(out)
+            else:
+                datafile = _write_warm_start(out, scene, source, manifest)
+            atomic_write_json(out / MANIFEST_FILE, manifest)
+        return _execute(out, scene, manifest, binary, datafile, SCRIPT, progress, lock=lock)
 
 
 #: Scene keys a warm start may change; everything else must equal the source run's.
@@ -418,9 +435,11 @@ def _complete_dump(path: Path, tail: bytes | None) -> bool:
 
 
 def _execute(out: Path, scene: Scene, manifest: dict[str, Any], binary: Path, datafile: str,
-             script: str, progress: bool | None, *, append: bool = False,
+             script: str, progress: bool | None, *, lock: RunLock, append: bool = False,
              wall_before: float = 0.0, cpu_before: float = 0.0) -> Run:
-    """Launch Evolver on rendered files in ``out``, stream, summarise, record the status."""
+    """Launch Evolver on rendered files in ``out``, stream, summarise, record the status.
+    SIGTERM and SIGHUP end the run as SIGINT does: Evolver is ended, the run is recorded
+    ``interrupted`` and stays resumable. Evolver inherits ``lock`` (one owner)."""
     t_total = scene.numerics.t_max if scene.dynamic else 0.0
     show = sys.stderr.isatty() if progress is None else progress
     update, close_bar = (_tqdm_progress(t_total, out.name) if show and scene.dynamic
@@ -430,15 +449,18 @@ def _execute(out: Path, scene: Scene, manifest: dict[str, Any], binary: Path, da
     stream: _Stream | None = None
     status, reason = "failed", "no STATUS line from Evolver"
     try:
-        stream = _Stream(out / TIMESERIES_FILE, t_total, update, append=append)
-        result = launch(binary, datafile, script, out, out / LOG_FILE,
-                        scene.numerics.timeout_s, on_line=stream,
-                        on_start=lambda pid: _record_pid(out, manifest, pid), append=append)
+        with interrupting_signals():
+            stream = _Stream(out / TIMESERIES_FILE, t_total, update, append=append)
+            result = launch(binary, datafile, script, out, out / LOG_FILE,
+                            scene.numerics.timeout_s, on_line=stream,
+                            on_start=lambda pid: _record_pid(out, manifest, pid, lock),
+                            append=append, keep_fds=(lock.fd,) if lock.fd is not None else ())
         wall, cpu = result.wall_s + wall_before, result.cpu_s + cpu_before
         status, reason = stream.status, stream.reason
     except KeyboardInterrupt as exc:
         error = exc
-        status, reason = "interrupted", "KeyboardInterrupt"
+        status = "interrupted"
+        reason = str(exc) if isinstance(exc, Interrupted) else "KeyboardInterrupt"
     except OSError as exc:  # timeseries.csv could not even be opened
         error = output_error(exc, TIMESERIES_FILE, out / LOG_FILE)
         reason = str(error)
@@ -523,20 +545,23 @@ def resume(run_dir: str | Path, *, t_max: float | None = None, progress: bool | 
     scene = r.scene
     if not scene.dynamic:
         raise RunDirectoryError(f"{r.path} is a static run: nothing to resume")
-    status = r.status
-    if status == "running":
-        raise RunDirectoryError(f"{r.path} belongs to a run that is still going")
-    if status in ("steady", "detached") and t_max is None:
-        raise RunDirectoryError(f"{r.path} finished ({status}); nothing to resume")
-    manifest = r.manifest
-    with _setting_up(r.path, manifest):
-        reserve_space(r.path)
-        set_aside_partial_dumps(r.path)
-        scene, dump, t_dump, prev = _prepare_resume(r, scene, t_max, status, manifest, command)
-    binary = find_binary(scene.numerics.precision)
-    return _execute(r.path, scene, manifest, binary, str(dump.relative_to(r.path)),
-                    RESUME_SCRIPT, progress, append=True,
-                    wall_before=prev.get("wall_s") or 0.0, cpu_before=prev.get("cpu_s") or 0.0)
+    with RunLock(r.path) as lock:  # refused while any process of the old run lives
+        # we hold the lock, so no process of the old run is left: 'running' was interrupted
+        status = r.manifest.get("status", "missing")
+        status = "interrupted" if status == "running" else status
+        if status in ("steady", "detached") and t_max is None:
+            raise RunDirectoryError(f"{r.path} finished ({status}); nothing to resume")
+        manifest = r.manifest
+        with _setting_up(r.path, manifest):
+            reserve_space(r.path)
+            set_aside_partial_dumps(r.path)
+            scene, dump, t_dump, prev = _prepare_resume(r, scene, t_max, status, manifest,
+                                                        command)
+        binary = find_binary(scene.numerics.precision)
+        return _execute(r.path, scene, manifest, binary, str(dump.relative_to(r.path)),
+                        RESUME_SCRIPT, progress, lock=lock, append=True,
+                        wall_before=prev.get("wall_s") or 0.0,
+                        cpu_before=prev.get("cpu_s") or 0.0)
 
 
 def _prepare_resume(r: Run, scene: Scene, t_max: float | None, status: str,
@@ -571,6 +596,7 @@ def _prepare_resume(r: Run, scene: Scene, t_max: float | None, status: str,
     return scene, dump, t_dump, prev
 
 
-def _record_pid(out: Path, manifest: dict[str, Any], pid: int) -> None:
+def _record_pid(out: Path, manifest: dict[str, Any], pid: int, lock: RunLock) -> None:
+    lock.note_child(pid)
     manifest["evolver_pid"] = pid
     atomic_write_json(out / MANIFEST_FILE, manifest)

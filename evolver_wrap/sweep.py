@@ -31,6 +31,7 @@ import json
 import math
 import os
 import re
+import signal
 import time
 from collections.abc import Iterable, Iterator, Mapping, Sequence
 from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
@@ -41,9 +42,16 @@ from typing import Any, Literal
 
 import pandas as pd
 
+from .evolver import STOP_CHECK
 from .files import atomic_write_json, atomic_write_text
+from .ownership import (
+    RunDirectoryBusy,
+    RunDirectoryError,
+    raise_interrupted,
+    set_parent_death_signal,
+)
 from .render import template_digest
-from .run import Run, RunDirectoryError, run
+from .run import Run, run
 from .scene import Scene, SceneError, parse_override
 
 FINISHED = {"static", "steady", "detached", "t_max"}
@@ -211,7 +219,10 @@ def run_point(point: Point) -> dict[str, Any]:
         if hit is not None:
             return {**hit, "run_dir": str(point.out), "cached": True}
         try:
-            summary = _run_warm_or_cold(point)
+            summary = _run_owned(point)
+        except RunDirectoryBusy as exc:  # a process of an older run of this point still lives
+            return {"status": "locked", "reason": str(exc), "scene_hash": point.scene.hash(),
+                    "run_dir": str(point.out), "cached": False}
         except Exception as exc:  # noqa: BLE001 - a failed point is data, not a crash
             summary = Run(point.out).summary or {"status": "failed",
                                                  "scene_hash": point.scene.hash()}
@@ -220,11 +231,46 @@ def run_point(point: Point) -> dict[str, Any]:
     return {**summary, "run_dir": str(point.out), "cached": False}
 
 
+def _run_owned(point: Point) -> dict[str, Any]:
+    """:func:`_run_warm_or_cold`, waiting (``on_locked="wait"``) for the run directory's
+    owner to be gone, and stopping Evolver when this task is cancelled on a Dask worker."""
+    token = STOP_CHECK.set(_dask_cancelled_check())
+    try:
+        while True:
+            try:
+                return _run_warm_or_cold(point)
+            except RunDirectoryBusy:
+                if point.on_locked != "wait":
+                    raise
+                time.sleep(0.5)
+    finally:
+        STOP_CHECK.reset(token)
+
+
+def _dask_cancelled_check():
+    """On a Dask worker: a check that is True once this task has been cancelled (Dask cannot
+    stop a running thread; the launcher polls this and ends Evolver). None elsewhere."""
+    try:
+        from distributed.worker import get_worker, thread_state
+        worker = get_worker()
+        key = thread_state.key
+    except (ImportError, ValueError, AttributeError):
+        return None
+
+    def cancelled() -> bool:
+        ts = worker.state.tasks.get(key)
+        return ts is None or ts.state == "cancelled"
+
+    return cancelled
+
+
 def _run_warm_or_cold(point: Point) -> dict[str, Any]:
     if point.warm_from is not None:
         try:
             return run(point.scene, point.out, overwrite=True, progress=False,
                        warm_start=point.warm_from).summary
+        except RunDirectoryBusy:
+            raise
         except RunDirectoryError:
             pass  # the source does not fit this scene: a cold start
     return run(point.scene, point.out, overwrite=True, progress=False).summary
@@ -250,8 +296,46 @@ def _executor(workers: int, scheduler: str | None, cluster: Any) -> Iterator[Exe
     elif workers == 1:
         yield None
     else:
-        with ProcessPoolExecutor(max_workers=workers) as pool:
+        with _local_pool(workers) as pool:
             yield pool
+
+
+#: In a local worker process: the pid of the sweep that started it (None elsewhere).
+_SWEEP_PID: int | None = None
+
+
+def _worker_init(parent: int) -> None:
+    """A local worker dies with the sweep (SIGTERM when its parent goes, even by SIGKILL),
+    and SIGTERM ends its run cleanly (Evolver ended, the point recorded interrupted)."""
+    global _SWEEP_PID
+    _SWEEP_PID = parent
+    set_parent_death_signal(signal.SIGTERM)
+    signal.signal(signal.SIGTERM, raise_interrupted)
+    if os.getppid() != parent:  # the sweep died before prctl
+        os._exit(1)
+
+
+@contextmanager
+def _local_pool(workers: int) -> Iterator[ProcessPoolExecutor]:
+    """Local worker processes that never outlive the sweep: when the sweep stops early
+    (Ctrl-C, SIGTERM, an error) the workers are terminated, not waited for."""
+    pool = ProcessPoolExecutor(max_workers=workers, initializer=_worker_init,
+                               initargs=(os.getpid(),))
+    try:
+        yield pool
+    except BaseException:
+        procs = list((getattr(pool, "_processes", None) or {}).values())
+        for p in procs:
+            if p.is_alive():
+                p.terminate()  # SIGTERM: the worker ends its Evolver and records the point
+        pool.shutdown(wait=False, cancel_futures=True)
+        deadline = time.monotonic() + 10
+        for p in procs:
+            p.join(max(0.0, deadline - time.monotonic()))
+            if p.is_alive():
+                p.kill()
+        raise
+    pool.shutdown(wait=True)
 
 
 class _Progress:
@@ -284,6 +368,18 @@ class _Progress:
     def close(self) -> None:
         if self.bar is not None:
             self.bar.close()
+
+
+def _chain_task(points: Sequence[Point]) -> list[dict[str, Any]]:
+    """:func:`run_chain` as a worker's task. A local worker whose sweep is gone (it was
+    interrupted because its parent died) exits once its run has been recorded: there is no
+    one left to report to, and it must not linger."""
+    try:
+        return run_chain(points)
+    except KeyboardInterrupt:
+        if _SWEEP_PID is not None and os.getppid() != _SWEEP_PID:
+            os._exit(1)
+        raise
 
 
 def run_chain(points: Sequence[Point]) -> list[dict[str, Any]]:
@@ -335,7 +431,7 @@ def run_points(points: Iterable[Point], workers: int | None = None,
                 for c in todo:
                     _collect(c, run_chain([points[i] for i in c]), results, bar)
             else:
-                futures = {pool.submit(run_chain, [points[i] for i in c]): c for c in todo}
+                futures = {pool.submit(_chain_task, [points[i] for i in c]): c for c in todo}
                 for fut in as_completed(futures):
                     _collect(futures[fut], fut.result(), results, bar)
     finally:

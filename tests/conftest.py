@@ -4,6 +4,10 @@ they carry the marker ``evolver`` and are skipped, saying why, where no binary i
 
 from __future__ import annotations
 
+import os
+import signal
+import time
+import uuid
 from pathlib import Path
 
 import pytest
@@ -23,6 +27,51 @@ def _missing_evolver() -> str | None:
     except EvolverNotFound as exc:
         return str(exc)
     return None
+
+
+#: Every process the tests start inherits this marker; at the end of the session no Evolver
+#: carrying it may be alive (a leaked process fails the run).
+SESSION_MARK = "EVOLVER_WRAP_TEST_SESSION"
+
+
+def pytest_configure(config):
+    os.environ.setdefault(SESSION_MARK, uuid.uuid4().hex)
+
+
+def evolvers_of_this_session() -> list[int]:
+    """Pids of live (not zombie) Evolver processes started by this test session."""
+    mark = f"{SESSION_MARK}={os.environ.get(SESSION_MARK, '')}".encode()
+    pids = []
+    for d in Path("/proc").iterdir():
+        if not d.name.isdigit():
+            continue
+        try:
+            if not (d / "comm").read_text().startswith("evolver"):
+                continue
+            if (d / "stat").read_text().rsplit(")", 1)[1].split()[0] == "Z":
+                continue
+            if mark in (d / "environ").read_bytes().split(b"\0"):
+                pids.append(int(d.name))
+        except OSError:
+            continue
+    return pids
+
+
+def pytest_sessionfinish(session, exitstatus):
+    left = evolvers_of_this_session()
+    deadline = time.monotonic() + 2  # a process being ended right now gets its second
+    while left and time.monotonic() < deadline:
+        time.sleep(0.1)
+        left = evolvers_of_this_session()
+    if left:
+        for pid in left:
+            try:
+                os.kill(pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+        print(f"\nFAILED: the tests left {len(left)} Evolver process(es) running: {left} "
+              "(killed now)")
+        session.exitstatus = pytest.ExitCode.TESTS_FAILED
 
 
 def pytest_collection_modifyitems(config, items):
