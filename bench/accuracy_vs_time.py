@@ -55,7 +55,7 @@ import statistics
 import sys
 import time
 from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import as_completed
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -67,7 +67,7 @@ from evolver_wrap import theory
 from evolver_wrap.files import atomic_write_text
 from evolver_wrap.run import read_timeseries
 from evolver_wrap.scene import DEFAULT_SCENE, Scene
-from evolver_wrap.sweep import Point, run_point
+from evolver_wrap.sweep import Point, local_pool, run_point
 
 #: The paper's numerical protocol (Vitasari & Cox).
 PAPER = {"segment_min": 0.005, "segment_max": 0.015, "dt": 1e-5, "steady_tol": 2e-3,
@@ -248,7 +248,7 @@ def run_jobs(jobs: Sequence[Job], workers: int, reuse: bool,
             done += 1
             log(_progress_line(done, len(jobs), job))
         return
-    with ProcessPoolExecutor(max_workers=workers) as pool:
+    with local_pool(workers) as pool:  # workers (and their Evolvers) die with the bench
         futures = {pool.submit(_run_job, j.cfg.scene(), j.out): j for j in order}
         for fut in as_completed(futures):
             job = futures[fut]

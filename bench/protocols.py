@@ -36,7 +36,6 @@ import shutil
 import statistics
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -47,6 +46,7 @@ from evolver_wrap import theory
 from evolver_wrap.files import atomic_write_text
 from evolver_wrap.run import run
 from evolver_wrap.scene import DEFAULT_SCENE, Scene
+from evolver_wrap.sweep import local_pool
 
 QUANTITIES = ("height", "drive_pressure", "phi")
 WET = {"plateau_borders.area_ratio": 0.01, "plateau_borders.contact_angle": 0.18}
@@ -279,7 +279,7 @@ def main(argv: list[str] | None = None) -> int:
     jobs = plan(args.quick, 1 if args.quick else args.repeat)
     t0 = time.perf_counter()
     rows = []
-    with ProcessPoolExecutor(args.workers) as ex:
+    with local_pool(args.workers) as ex:  # workers (and their Evolvers) die with the bench
         futures = [ex.submit(execute, j, runs) for j in jobs]
         for k, f in enumerate(futures, 1):
             row = f.result()

@@ -296,7 +296,7 @@ def _executor(workers: int, scheduler: str | None, cluster: Any) -> Iterator[Exe
     elif workers == 1:
         yield None
     else:
-        with _local_pool(workers) as pool:
+        with local_pool(workers) as pool:
             yield pool
 
 
@@ -316,7 +316,7 @@ def _worker_init(parent: int) -> None:
 
 
 @contextmanager
-def _local_pool(workers: int) -> Iterator[ProcessPoolExecutor]:
+def local_pool(workers: int) -> Iterator[ProcessPoolExecutor]:
     """Local worker processes that never outlive the sweep: when the sweep stops early
     (Ctrl-C, SIGTERM, an error) the workers are terminated, not waited for."""
     pool = ProcessPoolExecutor(max_workers=workers, initializer=_worker_init,
