@@ -435,7 +435,8 @@ def _complete_dump(path: Path, tail: bytes | None) -> bool:
 
 
 def _execute(out: Path, scene: Scene, manifest: dict[str, Any], binary: Path, datafile: str,
-             script: str, progress: bool | None, *, lock: RunLock, append: bool = False,
+             script: str, progress: bool | None, *, lock: RunLock | None = None,
+             append: bool = False,
              wall_before: float = 0.0, cpu_before: float = 0.0) -> Run:
     """Launch Evolver on rendered files in ``out``, stream, summarise, record the status.
     SIGTERM and SIGHUP end the run as SIGINT does: Evolver is ended, the run is recorded
@@ -454,7 +455,8 @@ def _execute(out: Path, scene: Scene, manifest: dict[str, Any], binary: Path, da
             result = launch(binary, datafile, script, out, out / LOG_FILE,
                             scene.numerics.timeout_s, on_line=stream,
                             on_start=lambda pid: _record_pid(out, manifest, pid, lock),
-                            append=append, keep_fds=(lock.fd,) if lock.fd is not None else ())
+                            append=append,
+                            keep_fds=(lock.fd,) if lock and lock.fd is not None else ())
         wall, cpu = result.wall_s + wall_before, result.cpu_s + cpu_before
         status, reason = stream.status, stream.reason
     except KeyboardInterrupt as exc:
@@ -596,7 +598,8 @@ def _prepare_resume(r: Run, scene: Scene, t_max: float | None, status: str,
     return scene, dump, t_dump, prev
 
 
-def _record_pid(out: Path, manifest: dict[str, Any], pid: int, lock: RunLock) -> None:
-    lock.note_child(pid)
+def _record_pid(out: Path, manifest: dict[str, Any], pid: int, lock: RunLock | None) -> None:
+    if lock is not None:
+        lock.note_child(pid)
     manifest["evolver_pid"] = pid
     atomic_write_json(out / MANIFEST_FILE, manifest)
