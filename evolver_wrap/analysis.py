@@ -46,37 +46,49 @@ def aitken_limit(prev: float, last: float, cur: float) -> float:
 
 def summarise(ts: pd.DataFrame, scene: Scene, status: str, reason: str, *, steps: int,
               wall_s: float, cpu_s: float,
-              windows: list[dict[str, float]] | None = None) -> dict[str, Any]:
-    """The run's summary.json fields from its time series.
+              windows: list[dict[str, Any]] | None = None,
+              bubbles: pd.DataFrame | None = None) -> dict[str, Any]:
+    """The run's summary.json fields from its time series (and per-bubble table).
 
-    For a steady run, ``height``, ``phi`` and ``drive_pressure`` are the means over the last
+    For a steady run, the steady observables that are time-series columns (the lens's
+    ``height``, ``phi`` and every scene's ``drive_pressure``) are the means over the last
     steady window (the values the stop rule judged); ``*_last`` are the final samples. With
     ``steady_rule = "extrapolated"`` they are the limits extrapolated from the last three
-    window means (``*_window``: the last window's means).
+    window means (``*_window``: the last window's means). ``velocity`` is the imposed V_d;
+    ``bubble_velocity`` the measured mean x-velocity of the bubbles' centroids over the
+    last steady window; ``area_drift_max`` the largest relative area drift per unit time
+    over the bubbles and Plateau borders.
     """
-    out: dict[str, Any] = {"status": status, "reason": reason, "scene_hash": scene.hash(),
-                           "area": scene.lens.area,
-                           "velocity": scene.drive.velocity if scene.drive else 0.0,
-                           "area_ratio": (scene.plateau_borders.area_ratio if scene.wet
-                                          else 0.0),
-                           "contact_angle": (scene.plateau_borders.contact_angle if scene.wet
-                                             else None),
-                           "area_feedback": scene.numerics.area_feedback}
+    lens = scene.kind == "lens"
+    out: dict[str, Any] = {"status": status, "reason": reason, "scene_hash": scene.hash()}
+    if lens:
+        out["area"] = scene.lens.area
+    else:
+        out["kind"] = scene.kind
+        out["bubble_area"] = scene.foam.bubble_area if scene.foam.polygons == () and \
+            not scene.foam.file else None
+    out.update({"velocity": scene.drive.velocity if scene.drive else 0.0,
+                "area_ratio": (scene.plateau_borders.area_ratio if scene.wet else 0.0),
+                "contact_angle": (scene.plateau_borders.contact_angle if scene.wet
+                                  else None),
+                "area_feedback": scene.numerics.area_feedback})
     if ts.empty:
         out.update({"steps": steps, "wall_s": wall_s, "cpu_s": cpu_s, "t_end": 0.0})
         return out
     last = ts.iloc[-1]
-    for key in ("height", "phi", "drive_pressure", "lens_pressure", "lens_area"):
+    keys = ("height", "phi", "drive_pressure", "lens_pressure", "lens_area")
+    for key in (k for k in keys if k in ts.columns):
         out[key] = float(last[key])
     if status == "steady" and windows:
         w = windows[-1]
-        for key in ("height", "phi", "drive_pressure"):
+        judged = [k for k in w["changes"] if k in ts.columns]
+        for key in judged:
             out[f"{key}_last"] = out[key]
             out[key] = w[key]
-        out["steady_change"] = {"height": w["dh"], "phi": w["dphi"], "drive_pressure": w["dp"]}
+        out["steady_change"] = w["changes"]
         if scene.numerics.steady_rule == "extrapolated" and len(windows) >= 3:
             # the steady values: the last window means plus the rest the rule estimated
-            for key in ("height", "phi", "drive_pressure"):
+            for key in judged:
                 out[f"{key}_window"] = w[key]
                 out[key] = aitken_limit(*(x[key] for x in windows[-3:]))
     if scene.drive is not None:
@@ -85,13 +97,21 @@ def summarise(ts: pd.DataFrame, scene: Scene, status: str, reason: str, *, steps
     t = ts["t"].to_numpy()
     out["t_end"] = float(last["t"])
     out["n_vertices"] = int(last["n_vertices"])
-    out["lens_area_drift"] = relative_drift(t, ts["lens_area"].to_numpy())
+    if lens:
+        out["lens_area_drift"] = relative_drift(t, ts["lens_area"].to_numpy())
+    drifts_all: list[float] = []
     borders = [c for c in ts.columns if c.startswith("border_area_")]
     if borders:
         drifts = {c[len("border_area_"):]: relative_drift(t, ts[c].to_numpy()) for c in borders}
         out["border_area_drift"] = max(abs(d) for d in drifts.values())
         out["border_area_drifts"] = drifts
         out["border_areas"] = {c[len("border_area_"):]: float(last[c]) for c in borders}
+        drifts_all += [abs(d) for d in drifts.values()]
+    if bubbles is not None and not bubbles.empty:
+        out.update(bubble_summary(bubbles, scene))
+        drifts_all += [abs(d) for d in out["bubble_area_drifts"].values()]
+    if drifts_all:
+        out["area_drift_max"] = max(drifts_all)
     if scene.drive is not None and len(ts) > 1:
         target = scene.drive.velocity * scene.channel.width
         measured = rate(t, ts["drive_area"].to_numpy())
@@ -101,6 +121,26 @@ def summarise(ts: pd.DataFrame, scene: Scene, status: str, reason: str, *, steps
     out["wall_s"] = wall_s
     out["cpu_s"] = cpu_s
     return {k: _plain(v) for k, v in out.items()}
+
+
+def bubble_summary(bubbles: pd.DataFrame, scene: Scene) -> dict[str, Any]:
+    """Per-bubble results: how many, each one's area drift, and the bubbles' mean
+    x-velocity over the last steady window (least-squares slope of each centroid)."""
+    groups = {int(k): g for k, g in bubbles.groupby("bubble")}
+    drifts = {str(k): relative_drift(g["t"].to_numpy(), g["area"].to_numpy())
+              for k, g in groups.items()}
+    out: dict[str, Any] = {"n_bubbles": len(groups), "bubble_area_drifts": drifts}
+    if scene.drive is not None:
+        t_end = float(bubbles["t"].max())
+        speeds = []
+        for g in groups.values():
+            tail = g[g["t"] >= t_end - scene.numerics.steady_window]
+            if len(tail) > 1:
+                speeds.append(rate(tail["t"].to_numpy(), tail["centroid_x"].to_numpy()))
+        out["bubble_velocity"] = float(np.mean(speeds)) if speeds else None
+        if not speeds:
+            out["bubble_velocity_reason"] = "fewer than two reports in the last window"
+    return out
 
 
 def _plain(v: Any) -> Any:

@@ -1,4 +1,5 @@
-"""Pictures of runs: film shapes from the dumps, with the walls, and the time series."""
+"""Pictures of runs: film shapes from the dumps, with the walls, the time series, and for
+a foam the bubbles coloured by pressure or number of sides and their per-bubble series."""
 
 from __future__ import annotations
 
@@ -10,11 +11,10 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
 
 from .dump import Dump, film_polylines, parse_dump  # noqa: E402
 from .run import Run  # noqa: E402
-
-FILM_NAMES = {1: "spanning film", 2: "upstream lens film", 3: "downstream lens film"}
 
 
 def draw_films(ax: plt.Axes, dump: Dump, *, color: str = "k", label: str | None = None,
@@ -29,8 +29,10 @@ def draw_films(ax: plt.Axes, dump: Dump, *, color: str = "k", label: str | None 
 
 
 def junction_x(dump: Dump) -> float:
+    """Mean x of the junctions (the lens's: its junction), else of every corner."""
     v = dump.vertices
-    return float(v.loc[v["vkind"] == 1, "x"].mean())
+    at = v.loc[v["vkind"] == 1, "x"]
+    return float(at.mean() if len(at) else v.loc[v["vkind"].isin([2, 4]), "x"].mean())
 
 
 def plot_shapes(run: Run, path: Path | None = None, times: Sequence[float] | None = None,
@@ -48,7 +50,8 @@ def plot_shapes(run: Run, path: Path | None = None, times: Sequence[float] | Non
     else:
         chosen = [min(dumps, key=lambda tp, t=t: abs(tp[0] - t)) for t in times]
     width = run.scene.channel.width
-    fig, ax = plt.subplots(figsize=(6, 4.2))
+    lens = run.scene.kind == "lens"
+    fig, ax = plt.subplots(figsize=(6, 4.2) if lens else (9, 3.6))
     colors = plt.cm.viridis(np.linspace(0, 0.9, len(chosen)))
     for (t, p), c in zip(chosen, colors, strict=False):
         d = parse_dump(p)
@@ -57,12 +60,13 @@ def plot_shapes(run: Run, path: Path | None = None, times: Sequence[float] | Non
     ax.axhline(0, color="0.3", lw=3)
     ax.axhline(width, color="0.3", lw=3)
     ax.set_aspect("equal")
-    ax.set_xlim(-0.8 * width, 0.8 * width)
+    if lens:
+        ax.set_xlim(-0.8 * width, 0.8 * width)
     ax.set_ylim(-0.05 * width, 1.05 * width)
     ax.set_xlabel("x - x_junction" if centre else "x")
     ax.set_ylabel("y")
     sc = run.scene
-    title = f"Lens A_b = {sc.lens.area:g}"
+    title = f"Lens A_b = {sc.lens.area:g}" if lens else _foam_title(sc)
     if sc.wet:
         title += (f", A_PB/A_b = {sc.plateau_borders.area_ratio:g}, "
                   f"theta = {sc.plateau_borders.contact_angle:g}")
@@ -76,16 +80,34 @@ def plot_shapes(run: Run, path: Path | None = None, times: Sequence[float] | Non
     return path
 
 
+def _foam_title(sc) -> str:
+    f = sc.foam
+    n = f.bubbles if f.kind in ("bamboo", "staircase") else len(f.polygons) or f.file
+    return f"{f.kind} of {n} bubbles" + (f", A = {f.bubble_area:g}"
+                                         if f.kind in ("bamboo", "staircase") else "")
+
+
 def plot_timeseries(run: Run, path: Path | None = None) -> Path:
-    """Height, turning angle and driving pressure against time."""
+    """The scene's observables against time: height, turning angle and driving pressure
+    for a lens; the driving pressure and every border's area for a foam."""
     ts = run.timeseries
     if ts.empty:
         raise ValueError(f"{run.path}: empty time series")
-    fig, axes = plt.subplots(3, 1, figsize=(6, 6.5), sharex=True)
-    panels = [("height", "height h"), ("phi", "turning angle phi (rad)"),
-              ("drive_pressure", "driving pressure P_d")]
+    labels = {"height": "height h", "phi": "turning angle phi (rad)",
+              "drive_pressure": "driving pressure P_d"}
+    panels = [(c, labels[c]) for c in labels if c in ts.columns]
+    borders = [c for c in ts.columns if c.startswith("border_area_")]
+    if run.scene.kind != "lens" and borders:
+        panels.append(("borders", "border area / initial"))
+    fig, axes = plt.subplots(len(panels), 1, figsize=(6, 2.2 * len(panels) + 0.5),
+                             sharex=True, squeeze=False)
+    axes = axes[:, 0]
     for ax, (col, lab) in zip(axes, panels, strict=True):
-        ax.plot(ts["t"], ts[col], lw=1)
+        if col == "borders":
+            for c in borders:
+                ax.plot(ts["t"], ts[c] / ts[c].iloc[0], lw=0.8)
+        else:
+            ax.plot(ts["t"], ts[col], lw=1)
         ax.set_ylabel(lab)
         ax.grid(alpha=0.3)
     axes[-1].set_xlabel("t")
@@ -98,9 +120,107 @@ def plot_timeseries(run: Run, path: Path | None = None) -> Path:
     return path
 
 
+def bubble_polygons(dump: Dump) -> dict[int, np.ndarray]:
+    """Each body's outline (its facet loop) as an (N, 2) array, by body id."""
+    v, e, f = dump.vertices, dump.edges, dump.facets
+    out = {}
+    for bid, body in dump.bodies.iterrows():
+        pts = []
+        for fid in body["facets"]:
+            loop = f.loc[abs(fid), "edges"]
+            loop = loop if fid > 0 else [-x for x in reversed(loop)]
+            for ed in loop:
+                row = e.loc[abs(ed)]
+                pts.append(v.loc[row["v1"] if ed > 0 else row["v2"], ["x", "y"]]
+                           .to_numpy(float))
+        out[int(bid)] = np.array(pts)
+    return out
+
+
+def plot_foam(run: Run, path: Path | None = None, t: float | None = None,
+              color_by: str = "pressure") -> Path:
+    """The foam at time ``t`` (default: the last dump): each bubble filled with a colour
+    for its pressure (``color_by="pressure"``) or its number of sides (``"n_sides"``),
+    films drawn in black."""
+    if color_by not in ("pressure", "n_sides"):
+        raise ValueError(f"color_by = {color_by!r}: allowed 'pressure' or 'n_sides'")
+    dump = run.geometry(t)
+    t_dump = float(dump.parameters.get("t_now", t or 0.0))
+    bub = run.bubbles
+    topo = run.topology
+    at = pd.DataFrame()
+    if not bub.empty:
+        times = bub["t"].unique()
+        t_near = times[np.argmin(abs(times - (t if t is not None else times.max())))]
+        at = bub[bub["t"] == t_near].set_index("bubble")
+    polys = bubble_polygons(dump)
+    values = {r.id: float(at.loc[r.number, color_by]) for r in topo.bubbles
+              if r.number in at.index}
+    fig, ax = plt.subplots(figsize=(9, 3.6))
+    cmap = plt.cm.viridis if color_by == "pressure" else plt.cm.tab10
+    if values:
+        lo, hi = min(values.values()), max(values.values())
+        norm = plt.Normalize(lo, hi if hi > lo else lo + 1)
+        for rid, val in values.items():
+            if rid in polys:
+                ax.fill(polys[rid][:, 0], polys[rid][:, 1], color=cmap(norm(val)), alpha=0.8)
+        sm = plt.cm.ScalarMappable(norm=norm, cmap=cmap)
+        fig.colorbar(sm, ax=ax, label="bubble pressure" if color_by == "pressure"
+                     else "number of sides")
+    for r in topo.borders:
+        if r.id in polys:
+            ax.fill(polys[r.id][:, 0], polys[r.id][:, 1], color="0.75")
+    draw_films(ax, dump, color="k", lw=0.9)
+    width = run.scene.channel.width
+    ax.axhline(0, color="0.3", lw=3)
+    ax.axhline(width, color="0.3", lw=3)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x")
+    ax.set_ylabel("y")
+    ax.set_title(f"{_foam_title(run.scene) if run.scene.kind != 'lens' else 'lens'}, "
+                 f"t = {t_dump:.3g}")
+    path = path or run.path / f"foam_{color_by}.png"
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+    return path
+
+
+def plot_bubbles(run: Run, path: Path | None = None) -> Path:
+    """Per-bubble series: pressure, area / initial, and centroid x relative to the
+    foam's mean centroid, one line per bubble."""
+    bub = run.bubbles
+    if bub.empty:
+        raise ValueError(f"{run.path}: no bubbles.csv rows")
+    mean_x = bub.groupby("t")["centroid_x"].transform("mean")
+    bub = bub.assign(x_rel=bub["centroid_x"] - mean_x)
+    fig, axes = plt.subplots(3, 1, figsize=(6, 7), sharex=True)
+    for k, g in bub.groupby("bubble"):
+        axes[0].plot(g["t"], g["pressure"], lw=0.9, label=f"bubble {k}")
+        axes[1].plot(g["t"], g["area"] / g["area"].iloc[0], lw=0.9)
+        axes[2].plot(g["t"], g["x_rel"], lw=0.9)
+    for ax, lab in zip(axes, ("pressure", "area / initial", "centroid x - foam's mean"),
+                       strict=True):
+        ax.set_ylabel(lab)
+        ax.grid(alpha=0.3)
+    axes[-1].set_xlabel("t")
+    if bub["bubble"].nunique() <= 12:
+        axes[0].legend(fontsize=7, ncol=2)
+    fig.tight_layout()
+    path = path or run.path / "bubbles.png"
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+    return path
+
+
 def plot_run(run: Run, times: Sequence[float] | None = None) -> list[Path]:
     """Every standard picture of a run; returns the files written."""
     out = [plot_shapes(run, times=times)]
     if not run.timeseries.empty and len(run.timeseries) > 1:
         out.append(plot_timeseries(run))
+    if run.scene.kind != "lens" and (run.path / "topology.json").exists():
+        out.append(plot_foam(run, color_by="pressure"))
+        out.append(plot_foam(run, color_by="n_sides"))
+        if run.bubbles["t"].nunique() > 1:
+            out.append(plot_bubbles(run))
     return out

@@ -1,8 +1,10 @@
 """Render a scene into an Evolver datafile and command script (Jinja templates).
 
-The command script is composed of one block per physical effect (``fe_scripts/blocks``);
-:func:`effect_blocks` decides which ones a scene needs, so a static scene renders no
-viscous stepping at all.
+The scene's builder (:mod:`evolver_wrap.builders`) makes the topology and the initial
+mesh; the templates read the films, regions, observables and stop tests from the topology
+only. The command script is composed of one block per physical effect
+(``fe_scripts/blocks``); :func:`effect_blocks` decides which ones a scene needs, so a
+static scene renders no viscous stepping at all and a dry one no Plateau-border code.
 """
 
 from __future__ import annotations
@@ -15,8 +17,10 @@ from pathlib import Path
 import jinja2
 
 from . import __version__
-from .geometry import APEX, DRIVING, JUNCTION, LENS, Mesh, dry_lens_mesh, wet_lens_mesh
+from .builders import build
+from .geometry import APEX, JUNCTION, Mesh
 from .scene import Scene
+from .topology import Topology
 
 #: Where templates/ and fe_scripts/ live (the repository root; override with
 #: EVOLVER_WRAP_ROOT when the package is installed elsewhere).
@@ -43,16 +47,21 @@ DYNAMIC_BLOCKS = ["curvature", "pressure", "sweep", "motion", "junction", "wall"
                   "steady", "guard", "stepper"]
 
 
+TOPOLOGY_FILE = "topology.json"
+
+
 @dataclass(frozen=True)
 class Rendered:
     datafile: str
     script: str
+    topology: Topology
 
     def write(self, directory: Path) -> tuple[Path, Path]:
         directory.mkdir(parents=True, exist_ok=True)
         fe, cmd = directory / DATAFILE, directory / SCRIPT
         fe.write_text(self.datafile)
         cmd.write_text(self.script)
+        self.topology.write(directory / TOPOLOGY_FILE)
         return fe, cmd
 
 
@@ -71,6 +80,8 @@ def effect_blocks(scene: Scene) -> list[str]:
     if not scene.dynamic:
         return list(STATIC_BLOCKS)
     blocks = list(DYNAMIC_BLOCKS)
+    if scene.kind == "lens":
+        blocks.insert(blocks.index("steady") + 1, "detach")
     if scene.numerics.corner_rule == "extrapolated":
         blocks.insert(blocks.index("junction"), "end_tangent")
     if scene.numerics.method == "implicit":
@@ -79,28 +90,14 @@ def effect_blocks(scene: Scene) -> list[str]:
 
 
 def build_mesh(scene: Scene) -> Mesh:
-    seg = 0.5 * (scene.numerics.interior_segment_limit + scene.numerics.segment_max)
-    if scene.wet:
-        pb = scene.plateau_borders
-        return wet_lens_mesh(scene.lens.area, scene.channel.width, seg, pb.area_ratio,
-                             pb.contact_angle)
-    return dry_lens_mesh(scene.lens.area, scene.channel.width, seg)
+    """The scene's initial mesh (see :func:`evolver_wrap.builders.build`)."""
+    return build(scene)[1]
 
 
-def report_columns(mesh: Mesh) -> list[tuple[str, str, str]]:
+def report_columns(topo: Topology) -> list[tuple[str, str, str]]:
     """Time-series columns: (name, printf format, Evolver expression)."""
-    cols = [
-        ("t", "%.10g", "t_now"),
-        ("height", "%.15g", "height"),
-        ("phi", "%.15g", "phi"),
-        ("drive_pressure", "%.15g", f"pres[{DRIVING}]"),
-        ("lens_pressure", "%.15g", f"pres[{LENS}]"),
-        ("lens_area", "%.15g", f"body[{LENS}].volume"),
-        ("drive_area", "%.15g", f"body[{DRIVING}].volume"),
-    ]
-    for b in mesh.borders:
-        cols.append((f"border_area_{b.name}", "%.15g", f"body[{b.region}].volume"))
-        cols.append((f"border_pressure_{b.name}", "%.15g", f"pres[{b.region}]"))
+    cols = [("t", "%.10g", "t_now")]
+    cols += [(o.name, o.fmt, o.expr) for o in topo.observables if o.column]
     cols += [
         ("n_vertices", "%d", "vertex_count"),
         ("seg_min_now", "%.6g", "min(edge where film > 0, length)"),
@@ -113,7 +110,7 @@ def report_columns(mesh: Mesh) -> list[tuple[str, str, str]]:
 def render(scene: Scene) -> Rendered:
     """Render the datafile and command script of a scene."""
     env = environment()
-    mesh = build_mesh(scene)
+    topo, mesh = build(scene)
     n = scene.numerics
     implicit = scene.dynamic and n.method == "implicit"
     ctx = {
@@ -121,17 +118,19 @@ def render(scene: Scene) -> Rendered:
         "version": __version__,
         "mesh": mesh,
         "width": scene.channel.width,
-        "films": mesh.films,
+        "topology": topo,
+        "films": topo.films,
         "regions": mesh.bodies,
-        "borders": mesh.borders,
+        "borders": topo.borders,
+        "bubbles": topo.bubbles,
+        "steady_observables": [o for o in topo.observables if o.steady],
         "wet": scene.wet,
         "plateau_borders": scene.plateau_borders,
         "corner_condition": " or ".join(
             f"vkind == {k}" for k in ([JUNCTION, APEX] if scene.wet else [JUNCTION])),
-        "report_columns": report_columns(mesh),
-        "drive_region": DRIVING,
-        "lens_region": LENS,
-        "leading_film": 3,
+        "report_columns": report_columns(topo),
+        "drive_region": topo.driving.id,
+        "lens": topo.lens,
         "dynamic": scene.dynamic,
         "drive": scene.drive,
         "numerics": n,
@@ -146,6 +145,7 @@ def render(scene: Scene) -> Rendered:
     return Rendered(
         datafile=env.get_template("lens.fe.j2").render(**ctx),
         script=env.get_template("run.cmd.j2").render(**ctx),
+        topology=topo,
     )
 
 

@@ -5,7 +5,11 @@ A run directory holds everything needed to understand and repeat the run::
     scene.toml       the resolved scene
     lens.fe, run.cmd the rendered Evolver datafile and command script
     evolver.log      everything Evolver printed
+    topology.json    the foam's regions, films, corners and observables, by name
     timeseries.csv   one row per report interval (written as the run goes)
+    bubbles.csv      per bubble and report: t, bubble, area, pressure, centroid_x,
+                     centroid_y, n_sides, perimeter
+    films.csv        per report: t and the length of every film (columns: film names)
     dumps/           periodic and final Evolver dumps
     summary.json     the results (status, height, phi, drive_pressure, ...)
     manifest.json    provenance: scene hash, binary and banner, versions, command, times,
@@ -50,6 +54,7 @@ from .render import (
     DATAFILE,
     RESUME_SCRIPT,
     SCRIPT,
+    TOPOLOGY_FILE,
     WARM_DATAFILE,
     render,
     render_resume,
@@ -57,10 +62,15 @@ from .render import (
     template_digest,
 )
 from .scene import Scene
+from .topology import Topology
 
 SCENE_FILE = "scene.toml"
 LOG_FILE = "evolver.log"
 TIMESERIES_FILE = "timeseries.csv"
+BUBBLES_FILE = "bubbles.csv"
+FILMS_FILE = "films.csv"
+BUBBLE_COLUMNS = ["t", "bubble", "area", "pressure", "centroid_x", "centroid_y", "n_sides",
+                  "perimeter"]
 SUMMARY_FILE = "summary.json"
 MANIFEST_FILE = "manifest.json"
 DUMP_DIR = "dumps"
@@ -105,6 +115,21 @@ class Run:
     @property
     def timeseries(self) -> pd.DataFrame:
         return read_timeseries(self.path / TIMESERIES_FILE)
+
+    @property
+    def topology(self) -> Topology:
+        """The foam's regions, films and corners by name (topology.json)."""
+        return Topology.read(self.path / TOPOLOGY_FILE)
+
+    @property
+    def bubbles(self) -> pd.DataFrame:
+        """Per bubble and report: t, bubble, area, pressure, centroid, sides, perimeter."""
+        return read_timeseries(self.path / BUBBLES_FILE)
+
+    @property
+    def films(self) -> pd.DataFrame:
+        """Per report: t and every film's length (columns named as the films)."""
+        return read_timeseries(self.path / FILMS_FILE)
 
     def dumps(self) -> list[tuple[float, Path]]:
         """(time, path) of every dump, in time order."""
@@ -163,25 +188,67 @@ def _now() -> str:
     return _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
 
 
-class _Stream:
-    """Consumes Evolver's output lines: time-series rows to CSV, status, dumps, progress."""
+class _Table:
+    """A CSV file written row by row (appended to on a resume, keeping its header)."""
 
-    def __init__(self, path: Path, t_max: float, progress: Callable[[float], None] | None,
-                 append: bool = False):
-        self.columns: list[str] | None = None
+    def __init__(self, path: Path, append: bool, columns: list[str] | None = None):
+        self.columns = columns
         if append and path.exists() and path.stat().st_size > 0:
             with open(path) as fh:
                 self.columns = fh.readline().strip().split(",")
-        self.csv_file = open(path, "a" if append else "w", newline="")  # noqa: SIM115
-        self.writer = csv.writer(self.csv_file)
+            self.header_written = True
+        else:
+            append = False
+            self.header_written = False
+        self.file = open(path, "a" if append else "w", newline="")  # noqa: SIM115
+        self.writer = csv.writer(self.file)
+
+    def header(self, columns: list[str]) -> None:
+        if not self.header_written:
+            self.columns = columns
+            self.writer.writerow(columns)
+            self.header_written = True
+
+    def row(self, fields: list[str]) -> bool:
+        if not self.columns or len(fields) != len(self.columns):
+            return False
+        if not self.header_written:
+            self.header(self.columns)
+        self.writer.writerow(fields)
+        self.file.flush()
+        return True
+
+    def close(self) -> None:
+        try:
+            self.file.close()
+        except OSError:  # its last flush failed too: already reported by the first one
+            pass
+
+
+class _Stream:
+    """Consumes Evolver's output lines: time-series rows, bubble rows and film lengths to
+    CSV, status, steady windows, detachment, progress."""
+
+    def __init__(self, out: Path, topology: Topology | None, t_max: float,
+                 progress: Callable[[float], None] | None, append: bool = False):
+        self.ts = _Table(out / TIMESERIES_FILE, append)
+        self.bubbles = _Table(out / BUBBLES_FILE, append, BUBBLE_COLUMNS)
+        films = ["t", *(f.name for f in topology.films)] if topology else None
+        self.films = _Table(out / FILMS_FILE, append, films)
+        self.window_names = ([o.name for o in topology.observables if o.steady] if topology
+                             else ["height", "phi", "drive_pressure"])
         self.status = "failed"
         self.reason = "no STATUS line from Evolver"
         self.steps = 0
-        self.windows: list[dict[str, float]] = []
+        self.windows: list[dict[str, Any]] = []
         self.t = 0.0
         self.t_max = t_max
         self.progress = progress
         self.detach: dict[str, Any] | None = None
+
+    @property
+    def columns(self) -> list[str] | None:
+        return self.ts.columns
 
     def __call__(self, line: str) -> None:
         try:
@@ -190,26 +257,31 @@ class _Stream:
             raise output_error(exc, TIMESERIES_FILE) from exc
 
     def _consume(self, line: str) -> None:
-        if line.startswith("TS ") and self.columns:
+        if line.startswith("TS "):
             fields = line.split()[1:]
-            if len(fields) == len(self.columns):
-                self.writer.writerow(fields)
-                self.csv_file.flush()
+            if self.ts.row(fields):
                 self.t = float(fields[0])
                 if self.progress:
                     self.progress(self.t)
-        elif line.startswith("HEADER ") and self.columns is None:
-            self.columns = line.split()[1:]
-            self.writer.writerow(self.columns)
+        elif line.startswith("BUBBLE "):
+            self.bubbles.row(line.split()[1:])
+        elif line.startswith("FILMS "):
+            self.films.row(line.split()[1:])
+        elif line.startswith("HEADER ") and self.ts.columns is None:
+            self.ts.header(line.split()[1:])
+        elif line.startswith("FILMHEADER "):
+            self.films.header(["t", *line.split()[1:]])
         elif line.startswith("STATUS "):
             parts = line.split(maxsplit=2)
             self.status = parts[1]
             self.reason = parts[2] if len(parts) > 2 else ""
         elif line.startswith("WINDOW "):
-            f = line.split()[1:]
-            self.windows.append({"t": float(f[0]), "height": float(f[1]), "phi": float(f[2]),
-                                 "drive_pressure": float(f[3]), "dh": float(f[4]),
-                                 "dphi": float(f[5]), "dp": float(f[6])})
+            f = [float(x) for x in line.split()[1:]]
+            names = self.window_names
+            if len(f) == 1 + 2 * len(names):
+                means = dict(zip(names, f[1:1 + len(names)], strict=True))
+                changes = dict(zip(names, f[1 + len(names):], strict=True))
+                self.windows.append({"t": f[0], **means, "changes": changes})
         elif line.startswith("STEPS "):
             self.steps = int(line.split()[1])
         elif line.startswith("DETACH "):
@@ -218,10 +290,8 @@ class _Stream:
                            "leading_film_length": float(f[3])}
 
     def close(self) -> None:
-        try:
-            self.csv_file.close()
-        except OSError:  # its last flush failed too: already reported by the first one
-            pass
+        for table in (self.ts, self.bubbles, self.films):
+            table.close()
 
 
 def _tqdm_progress(t_max: float, label: str) -> tuple[Callable[[float], None], Callable[[], None]]:
@@ -334,6 +404,8 @@ def _warm_start_source(scene: Scene, path: Path) -> Run:
 def _write_warm_start(out: Path, scene: Scene, src: Run, manifest: dict[str, Any]) -> str:
     t_src, dump = [(t, p) for t, p in src.dumps() if p.name.startswith("final")][-1]
     shutil.copyfile(dump, out / WARM_DATAFILE)
+    if (src.path / TOPOLOGY_FILE).exists():
+        shutil.copyfile(src.path / TOPOLOGY_FILE, out / TOPOLOGY_FILE)
     columns = list(read_timeseries(src.path / TIMESERIES_FILE).columns)
     v_src = src.scene.drive.velocity if src.scene.drive else 0.0
     atomic_write_text(out / SCRIPT, render_warm_start(scene, src.path, t_src, v_src, columns))
@@ -430,7 +502,7 @@ def _execute(out: Path, scene: Scene, manifest: dict[str, Any], binary: Path, da
     stream: _Stream | None = None
     status, reason = "failed", "no STATUS line from Evolver"
     try:
-        stream = _Stream(out / TIMESERIES_FILE, t_total, update, append=append)
+        stream = _Stream(out, _topology_of(out), t_total, update, append=append)
         result = launch(binary, datafile, script, out, out / LOG_FILE,
                         scene.numerics.timeout_s, on_line=stream,
                         on_start=lambda pid: _record_pid(out, manifest, pid), append=append)
@@ -454,7 +526,8 @@ def _execute(out: Path, scene: Scene, manifest: dict[str, Any], binary: Path, da
         set_aside_partial_dumps(out)
     summary = summarise(read_timeseries(out / TIMESERIES_FILE), scene, status, reason,
                         steps=stream.steps if stream else 0, wall_s=wall, cpu_s=cpu,
-                        windows=stream.windows if stream else None)
+                        windows=stream.windows if stream else None,
+                        bubbles=read_timeseries(out / BUBBLES_FILE))
     summary.update(_detach_fields(status, summary, stream))
     manifest.update({"end": _now(), "status": status, "reason": reason})
     _record_end(out, summary, manifest, error)
@@ -464,6 +537,11 @@ def _execute(out: Path, scene: Scene, manifest: dict[str, Any], binary: Path, da
         raise SimulationFailed(f"the simulation stopped itself at t = {stream.t:g}: "
                                f"{reason}", out / LOG_FILE)
     return Run(out)
+
+
+def _topology_of(out: Path) -> Topology | None:
+    p = out / TOPOLOGY_FILE
+    return Topology.read(p) if p.exists() else None
 
 
 def _disk_full_if_no_room(exc: EvolverError, out: Path) -> EvolverError:
@@ -557,6 +635,11 @@ def _prepare_resume(r: Run, scene: Scene, t_max: float | None, status: str,
     ts = read_timeseries(ts_path)
     if not ts.empty:
         atomic_write_text(ts_path, ts[ts["t"] <= t_dump + 1e-12].to_csv(index=False))
+    for name in (BUBBLES_FILE, FILMS_FILE):  # the per-bubble and film tables likewise
+        table = read_timeseries(r.path / name)
+        if not table.empty:
+            atomic_write_text(r.path / name,
+                              table[table["t"] <= t_dump + 1e-12].to_csv(index=False))
     for p in (r.path / DUMP_DIR).glob("final_*.dmp"):
         p.unlink()
     atomic_write_text(r.path / RESUME_SCRIPT, render_resume(scene, dump.relative_to(r.path),

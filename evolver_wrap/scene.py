@@ -7,7 +7,12 @@ lengths in units of the channel width H, film tension 1, drag coefficient 1.
 TOML sections and keys::
 
     [channel]   width          H (default 1)
-    [lens]      area           A_b, lens area
+    [foam]      kind           "lens" (default) | "bamboo" | "staircase" | "polygons"
+                bubbles        bamboo, staircase: number of bubbles; polygons: a list of
+                               bubbles, each an array of [x, y] corners
+                bubble_area    bamboo, staircase: area of each bubble
+                file           polygons: a 2D string-model Evolver datafile instead
+    [lens]      area           A_b, lens area (a scene with [lens] and no [foam] is a lens)
     [drive]     velocity       V_d = (1/H) dA/dt of the driving bubble; omit the section
                                for a static scene (equilibrium only)
     [plateau_borders] area_ratio    A_PB/A_b, bulk Plateau border area over lens area
@@ -79,6 +84,91 @@ class Channel:
 @dataclass(frozen=True)
 class Lens:
     area: float = 0.205  #: A_b, lens bubble area
+
+
+FOAM_KINDS = ("lens", "bamboo", "staircase", "polygons")
+#: Allowed bubble counts and areas (in units of H^2) of the generated foams.
+FOAM_BUBBLES = {"bamboo": (1, 40), "staircase": (3, 40)}
+FOAM_AREAS = {"bamboo": (0.05, 4.0), "staircase": (0.15, 0.8)}
+
+
+@dataclass(frozen=True)
+class Foam:
+    """Which foam is in the channel. ``lens`` is the [lens] section's bubble; the others
+    are built by :mod:`evolver_wrap.builders` (bamboo: a row of bubbles each spanning the
+    channel; staircase: two rows; polygons: the user's own bubbles)."""
+
+    kind: str = "lens"
+    bubbles: int = 4  #: bamboo, staircase: number of bubbles
+    bubble_area: float = 0.25  #: bamboo, staircase: area of each bubble
+    #: polygons: each bubble's corners [(x, y), ...] (any orientation)
+    polygons: tuple[tuple[tuple[float, float], ...], ...] = ()
+    file: str = ""  #: polygons: a 2D string-model Evolver datafile to start from
+
+    def to_dict(self) -> dict[str, Any]:
+        d: dict[str, Any] = {"kind": self.kind}
+        if self.kind in FOAM_BUBBLES:
+            d.update(bubbles=self.bubbles, bubble_area=self.bubble_area)
+        elif self.file:
+            d["file"] = self.file
+        else:
+            d["bubbles"] = [[list(p) for p in poly] for poly in self.polygons]
+        return d
+
+    @classmethod
+    def from_dict(cls, values: dict[str, Any], source: str) -> Foam:
+        allowed = {"kind", "bubbles", "bubble_area", "file"}
+        bad = set(values) - allowed
+        if bad:
+            raise SceneError(f"{source}: unknown key(s) {sorted(f'foam.{b}' for b in bad)}; "
+                             f"allowed in [foam]: {sorted(allowed)}")
+        kind = values.get("kind", "lens")
+        _choice("foam.kind", kind, FOAM_KINDS)
+        if kind == "polygons":
+            if "bubble_area" in values:
+                raise SceneError("foam.bubble_area: not used by kind 'polygons' (each "
+                                 "polygon's own area is its bubble's)")
+            if ("bubbles" in values) == ("file" in values):
+                raise SceneError("foam: kind 'polygons' needs either bubbles = [[[x, y], "
+                                 "...], ...] (one array of corners per bubble) or file = "
+                                 "\"foam.fe\"")
+            if "file" in values:
+                return cls(kind=kind, file=_coerce("foam.file", values["file"], "str"))
+            return cls(kind=kind, polygons=_polygons(values["bubbles"]))
+        if kind == "lens":
+            if set(values) - {"kind"}:
+                raise SceneError("foam: kind 'lens' takes no other keys (the lens is set by "
+                                 "[lens] area)")
+            return cls(kind=kind)
+        if "file" in values:
+            raise SceneError(f"foam.file: only for kind 'polygons', not {kind!r}")
+        kw: dict[str, Any] = {"kind": kind}
+        if "bubbles" in values:
+            kw["bubbles"] = _coerce("foam.bubbles", values["bubbles"], "int")
+        if "bubble_area" in values:
+            kw["bubble_area"] = _coerce("foam.bubble_area", values["bubble_area"], "float")
+        return cls(**kw)
+
+
+def _polygons(value: Any) -> tuple[tuple[tuple[float, float], ...], ...]:
+    if not isinstance(value, list) or not value:
+        raise SceneError("foam.bubbles: kind 'polygons' needs a non-empty list of bubbles, "
+                         "each an array of [x, y] corners")
+    out = []
+    for i, poly in enumerate(value, 1):
+        if not isinstance(poly, list) or len(poly) < 3:
+            raise SceneError(f"foam.bubbles[{i}]: expected an array of at least 3 [x, y] "
+                             "corners")
+        pts = []
+        for p in poly:
+            if (not isinstance(p, list) or len(p) != 2
+                    or not all(isinstance(c, int | float) and not isinstance(c, bool)
+                               and math.isfinite(c) for c in p)):
+                raise SceneError(f"foam.bubbles[{i}]: corner {p!r} is not [x, y] (two finite "
+                                 "numbers)")
+            pts.append((float(p[0]), float(p[1])))
+        out.append(tuple(pts))
+    return tuple(out)
 
 
 @dataclass(frozen=True)
@@ -172,6 +262,7 @@ class Scene:
 
     channel: Channel = field(default_factory=Channel)
     lens: Lens = field(default_factory=Lens)
+    foam: Foam = field(default_factory=Foam)
     drive: Drive | None = field(default_factory=Drive)
     plateau_borders: PlateauBorders | None = None
     numerics: Numerics = field(default_factory=Numerics)
@@ -183,16 +274,22 @@ class Scene:
         return self.drive is not None
 
     @property
+    def kind(self) -> str:
+        """The foam's kind: "lens", "bamboo", "staircase" or "polygons"."""
+        return self.foam.kind
+
+    @property
     def wet(self) -> bool:
         """True when the scene has Plateau borders (area_ratio > 0)."""
         return self.plateau_borders is not None and self.plateau_borders.area_ratio > 0
 
     # ------------------------------------------------------------------ conversion
     def to_dict(self) -> dict[str, Any]:
-        d: dict[str, Any] = {
-            "channel": dataclasses.asdict(self.channel),
-            "lens": dataclasses.asdict(self.lens),
-        }
+        d: dict[str, Any] = {"channel": dataclasses.asdict(self.channel)}
+        if self.kind == "lens":  # a lens scene's dict (and hash) is what it always was
+            d["lens"] = dataclasses.asdict(self.lens)
+        else:
+            d["foam"] = self.foam.to_dict()
         if self.drive is not None:
             d["drive"] = dataclasses.asdict(self.drive)
         if self.wet:
@@ -203,7 +300,7 @@ class Scene:
     @classmethod
     def from_dict(cls, data: dict[str, Any], source: str = "scene") -> Scene:
         """Build and validate a scene; unknown sections or keys are errors."""
-        sections = {"channel": Channel, "lens": Lens, "drive": Drive,
+        sections = {"channel": Channel, "foam": Foam, "lens": Lens, "drive": Drive,
                     "plateau_borders": PlateauBorders, "numerics": Numerics}
         unknown = set(data) - set(sections)
         if unknown:
@@ -217,6 +314,9 @@ class Scene:
             values = data[name]
             if not isinstance(values, dict):
                 raise SceneError(f"{source}: [{name}] must be a table of keys")
+            if name == "foam":
+                parts[name] = Foam.from_dict(values, source)
+                continue
             allowed = {f.name: f for f in dataclasses.fields(kind)}
             bad = set(values) - set(allowed)
             if bad:
@@ -230,6 +330,10 @@ class Scene:
             parts[name] = kind(**kwargs)
         if "drive" not in parts:
             parts["drive"] = None
+        kind = parts["foam"].kind if "foam" in parts else "lens"
+        if kind != "lens" and "lens" in data:
+            raise SceneError(f"{source}: [lens] is only for foam.kind = 'lens' (this scene's "
+                             f"kind is {kind!r})")
         pb = parts.get("plateau_borders")
         if pb is not None and pb.area_ratio == 0:
             parts["plateau_borders"] = None  # area_ratio 0 is the dry foam
@@ -280,16 +384,50 @@ class Scene:
         blob = json.dumps(self.to_dict(), sort_keys=True, separators=(",", ":"))
         return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
+    @property
+    def reference_area(self) -> float:
+        """The area the Plateau borders' area_ratio refers to: the lens's, the bubbles'
+        (bamboo, staircase) or the mean bubble area (polygons)."""
+        if self.kind == "lens":
+            return self.lens.area
+        if self.kind in FOAM_BUBBLES:
+            return self.foam.bubble_area
+        if self.foam.polygons:
+            return sum(abs(_shoelace(p)) for p in self.foam.polygons) / len(self.foam.polygons)
+        return 0.05 * self.channel.width ** 2  # a datafile's foam: checked by its builder
+
+    def _validate_foam(self) -> None:
+        f, h = self.foam, self.channel.width
+        if f.kind in FOAM_BUBBLES:
+            lo, hi = FOAM_BUBBLES[f.kind]
+            _check("foam.bubbles", f.bubbles, lo <= f.bubbles <= hi, f"in [{lo}, {hi}] for "
+                   f"kind {f.kind!r}")
+            lo, hi = FOAM_AREAS[f.kind]
+            _check("foam.bubble_area", f.bubble_area,
+                   lo * h * h <= f.bubble_area <= hi * h * h,
+                   f"in [{lo * h * h:g}, {hi * h * h:g}] (H^2 = {h * h:g}) for kind {f.kind!r}")
+            return
+        for i, poly in enumerate(f.polygons, 1):
+            ys = [p[1] for p in poly]
+            _check(f"foam.bubbles[{i}]", list(map(list, poly)),
+                   min(ys) >= -1e-9 * h and max(ys) <= h * (1 + 1e-9),
+                   f"corners with 0 <= y <= channel.width = {h:g}")
+            _check(f"foam.bubbles[{i}]", list(map(list, poly)), abs(_shoelace(poly)) > 1e-6,
+                   "a polygon of non-zero area")
+
     # ------------------------------------------------------------------ validation
     def validate(self) -> None:
         """Refuse values outside their allowed range, naming the key and the range."""
         h = self.channel.width
         _check("channel.width", h, h > 0 and math.isfinite(h), "> 0")
-        a = self.lens.area
-        a_max = LENS_AREA_COEFF * h * h
-        _check("lens.area", a, 0 < a < 0.95 * a_max,
-               f"in (0, {0.95 * a_max:.4g}) so that the lens fits the channel "
-               f"(static height below 0.975 H)")
+        if self.kind == "lens":
+            a = self.lens.area
+            a_max = LENS_AREA_COEFF * h * h
+            _check("lens.area", a, 0 < a < 0.95 * a_max,
+                   f"in (0, {0.95 * a_max:.4g}) so that the lens fits the channel "
+                   f"(static height below 0.975 H)")
+        else:
+            self._validate_foam()
         if self.drive is not None:
             v = self.drive.velocity
             _check("drive.velocity", v, 0 <= v <= 100 and math.isfinite(v), "in [0, 100]")
@@ -304,11 +442,13 @@ class Scene:
                    0.1 <= pb.contact_angle <= 1.0,
                    "in [0.1, 1.0] radians (the paper uses 0.11-0.43)")
             if pb.area_ratio > 0:
+                a = self.reference_area
                 r = border_radius(pb.area_ratio, a)
-                _check("plateau_borders.area_ratio", pb.area_ratio,
-                       r < 0.8 * static_height(a) / math.sqrt(3.0),
-                       f"small enough that the wall borders (radius {r:.3g}) fit under the "
-                       f"lens of area {a:g}")
+                if self.kind == "lens":
+                    _check("plateau_borders.area_ratio", pb.area_ratio,
+                           r < 0.8 * static_height(a) / math.sqrt(3.0),
+                           f"small enough that the wall borders (radius {r:.3g}) fit under "
+                           f"the lens of area {a:g}")
                 seg_ok = n_seg_ok(r, self.numerics.segment_max)
                 _check("numerics.segment_max", self.numerics.segment_max, seg_ok,
                        f"<= {r * math.pi / 6:.3g} so that every Plateau-border interface has "
@@ -363,6 +503,12 @@ class Scene:
         _check("numerics.timeout_s", n.timeout_s, n.timeout_s > 0, "> 0")
 
 
+def _shoelace(poly: tuple[tuple[float, float], ...]) -> float:
+    """Signed area of a polygon (counter-clockwise positive)."""
+    return 0.5 * sum(x0 * y1 - x1 * y0 for (x0, y0), (x1, y1)
+                     in zip(poly, poly[1:] + poly[:1], strict=True))
+
+
 def n_seg_ok(radius: float, segment_max: float) -> bool:
     """A border side (about a sixth of a circle of the border radius) gets >= 2 segments."""
     return segment_max <= radius * math.pi / 6.0
@@ -411,6 +557,8 @@ def _coerce(key: str, value: Any, type_name: Any) -> Any:
 
 
 def _toml_value(value: Any) -> str:
+    if isinstance(value, list):
+        return json.dumps(value)
     if isinstance(value, str):
         return json.dumps(value)
     if isinstance(value, float):

@@ -57,7 +57,7 @@ def test_bad_values_are_refused_with_key_and_range(overrides, key):
 
 def test_unknown_section(tmp_path):
     p = tmp_path / "s.toml"
-    p.write_text("[lens]\narea = 0.2\n[foam]\nx = 1\n")
+    p.write_text("[lens]\narea = 0.2\n[froth]\nx = 1\n")
     with pytest.raises(SceneError, match="unknown section"):
         Scene.from_toml(p)
 
