@@ -35,7 +35,6 @@ from typing import Any
 
 import pandas as pd
 
-from . import __version__
 from .analysis import summarise
 from .dump import Dump, DumpParseError, parse_dump
 from .evolver import (
@@ -63,6 +62,7 @@ from .render import (
 )
 from .scene import Scene
 from .topology import Topology
+from .version import __version__
 
 SCENE_FILE = "scene.toml"
 LOG_FILE = "evolver.log"
