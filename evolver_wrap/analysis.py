@@ -108,8 +108,9 @@ def summarise(ts: pd.DataFrame, scene: Scene, status: str, reason: str, *, steps
         out["border_areas"] = {c[len("border_area_"):]: float(last[c]) for c in borders}
         drifts_all += [abs(d) for d in drifts.values()]
     if bubbles is not None and not bubbles.empty:
-        out.update(bubble_summary(bubbles, scene))
-        drifts_all += [abs(d) for d in out["bubble_area_drifts"].values()]
+        per_bubble = bubble_summary(bubbles, scene)
+        drifts_all += [abs(d) for d in per_bubble.pop("bubble_area_drifts").values()]
+        out.update(per_bubble)
     if drifts_all:
         out["area_drift_max"] = max(drifts_all)
     if scene.drive is not None and len(ts) > 1:

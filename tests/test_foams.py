@@ -1,0 +1,220 @@
+"""Foams beyond the lens, on the one engine: topology, builders, scene kinds, and the
+physics each kind must show (real Evolver)."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from evolver_wrap.analysis import corner_angles
+from evolver_wrap.builders import build
+from evolver_wrap.builders.polygons import foam_graph
+from evolver_wrap.dump import film_polylines
+from evolver_wrap.render import effect_blocks, render
+from evolver_wrap.run import run
+from evolver_wrap.scene import Scene, SceneError
+from evolver_wrap.topology import Topology
+
+SCENES = Path(__file__).resolve().parent.parent / "scenes"
+
+#: Today's lens numbers, recorded on main at 247cae8 before the topology layer existed
+#: (`evolver-wrap run scenes/standard_dry.toml`, default numerics; and the static lens).
+MAIN_STATIC_HEIGHT = 0.500342117557304
+MAIN_V2 = {"height": 0.446036668067633, "phi": 0.353218577649246,
+           "drive_pressure": 2.59048480641024}
+
+
+def foam(kind: str, drive: float | None = None, wet: bool = False, **kw) -> Scene:
+    data: dict = {"foam": {"kind": kind, **kw}}
+    if drive is not None:
+        data["drive"] = {"velocity": drive}
+    if wet:
+        data["plateau_borders"] = {"area_ratio": 0.01, "contact_angle": 0.18}
+    return Scene.from_dict(data)
+
+
+# ------------------------------------------------------------------ the model (no Evolver)
+def test_lens_topology_names_its_parts_and_round_trips(tmp_path):
+    topo, _ = build(Scene(plateau_borders=None))
+    assert topo.film("spanning").id == 1 and topo.lens.leading_film == 3
+    assert topo.region("lens").kind == "bubble" and topo.bubble(1).name == "lens"
+    wet, _ = build(Scene.from_toml(SCENES / "standard_wet.toml"))
+    assert topo.region("driving").id == 1
+    assert [b.name for b in wet.borders] == ["bulk", "spanning_wall", "upstream_wall",
+                                            "downstream_wall"]
+    assert wet.lens.bulk_border == wet.region("bulk").id
+    assert {c.kind for c in wet.corners} == {"border_corner", "apex", "wall_contact", "fixed"}
+    wet.write(tmp_path / "t.json")
+    assert Topology.read(tmp_path / "t.json") == wet
+
+
+def test_bamboo_and_staircase_topologies():
+    bam, _ = build(foam("bamboo", bubbles=4, bubble_area=0.25))
+    assert [f.name for f in bam.films] == ["driving|bubble_1", "bubble_1|bubble_2",
+                                          "bubble_2|bubble_3", "bubble_3|bubble_4",
+                                          "bubble_4|downstream"]
+    assert all(b.area == pytest.approx(0.25, abs=1e-12) for b in bam.bubbles)
+    assert not [c for c in bam.corners if c.kind == "junction"]
+    st, _ = build(foam("staircase", bubbles=6, bubble_area=0.25))
+    assert len(st.bubbles) == 6 and len([c for c in st.corners if c.kind == "junction"]) == 6
+    assert all(b.area == pytest.approx(0.25, abs=1e-12) for b in st.bubbles)
+    # every junction joins three films, every wall contact one
+    assert all(len(c.films) == 3 for c in st.corners if c.kind == "junction")
+    assert all(len(c.films) == 1 for c in st.corners if c.kind == "wall_contact")
+
+
+def test_foam_scenes_render_only_their_blocks():
+    static = render(foam("bamboo", bubbles=3, bubble_area=0.3))
+    assert "procedure step()" not in static.script and "dt :=" not in static.script
+    dry = render(foam("staircase", drive=1.0, bubbles=4, bubble_area=0.3))
+    text = (dry.script + dry.datafile).lower()
+    assert "plateau" not in text and "border" not in text
+    assert "check_detach" not in dry.script  # no lens: no detachment test
+    assert "detach" not in effect_blocks(foam("bamboo", drive=1.0, bubbles=2,
+                                              bubble_area=0.3))
+    assert "detach" in effect_blocks(Scene())
+
+
+@pytest.mark.parametrize("data, key", [
+    ({"foam": {"kind": "froth"}}, "foam.kind"),
+    ({"foam": {"kind": "bamboo", "bubbles": 0}}, "foam.bubbles"),
+    ({"foam": {"kind": "staircase", "bubbles": 6, "bubble_area": 2.0}}, "foam.bubble_area"),
+    ({"foam": {"kind": "polygons"}}, "foam"),
+    ({"foam": {"kind": "polygons", "bubbles": [[[0, 0], [1, 0]]]}}, r"foam.bubbles\[1\]"),
+    ({"foam": {"kind": "polygons", "bubbles": [[[0, 0], [1, 0], [1, 2]]]}},
+     r"foam.bubbles\[1\]"),
+    ({"foam": {"kind": "bamboo"}, "lens": {"area": 0.2}}, r"\[lens\]"),
+])
+def test_bad_foam_scenes_are_refused_naming_the_key(data, key):
+    with pytest.raises(SceneError, match=key):
+        Scene.from_dict(data)
+
+
+def test_polygon_foams_that_cannot_be_built_are_refused_before_evolver():
+    square = [[0, 0], [0.5, 0], [0.5, 0.5], [0, 0.5]]
+    # a bubble touching one wall only, not enclosed: the foam does not span the channel
+    with pytest.raises(SceneError, match="fill the channel"):
+        render(Scene.from_dict({"foam": {"kind": "polygons", "bubbles": [square]}}))
+    # four bubbles meeting at one point: a fourfold vertex
+    quads = [[[x, y], [x + 0.5, y], [x + 0.5, y + 0.5], [x, y + 0.5]]
+             for x in (0, 0.5) for y in (0, 0.5)]
+    with pytest.raises(SceneError, match="threefold"):
+        render(Scene.from_dict({"foam": {"kind": "polygons", "bubbles": quads}}))
+
+
+def test_staircase_polygons_give_the_films_of_a_staircase():
+    from evolver_wrap.builders.staircase import staircase_polygons
+
+    g = foam_graph(staircase_polygons(5, 0.3, 1.0), 1.0)
+    assert len(g.junctions) == 5 and len(g.wall_contacts) == 7
+    assert len(g.chains) == 5 + 6  # five wall films, four spine films, two end films
+
+
+# ------------------------------------------------------------------ the lens, unchanged
+def test_static_lens_through_the_topology_is_todays(static_run):
+    s = static_run.summary
+    assert abs(s["height"] - MAIN_STATIC_HEIGHT) < 1e-9
+    assert abs(s["height"] - 0.50034) < 1e-5
+    topo = static_run.topology
+    assert topo.kind == "lens" and s["n_bubbles"] == 1
+    b = static_run.bubbles
+    assert list(b.columns) == ["t", "bubble", "area", "pressure", "centroid_x", "centroid_y",
+                               "n_sides", "perimeter"]
+    assert abs(b["pressure"].iloc[0] - s["lens_pressure"]) < 1e-12
+    assert b["n_sides"].iloc[0] == 2  # the two lens films (the wall is not a side)
+
+
+def test_driven_lens_through_the_topology_is_todays(steady_run):
+    if steady_run.scene.numerics.preset != "fast":
+        pytest.skip("today's numbers were recorded at the default (fast) numerics")
+    s = steady_run.summary
+    assert s["status"] == "steady"
+    for key, value in MAIN_V2.items():
+        assert abs(s[key] / value - 1) < 1e-4, (key, s[key], value)
+    # the lens moves at V_d in its steady state (mean centroid velocity of the last window)
+    assert abs(s["bubble_velocity"] - 2.0) < 5e-3
+
+
+# ------------------------------------------------------------------ bamboo
+@pytest.mark.evolver
+def test_bamboo_of_four_at_vd_1_moves_rigidly_with_pd_n_plus_1(tmp_path):
+    """Straight films with 90-degree wall contacts have no curvature: each moves at
+    v = Delta P / lambda, so every bubble moves at V_d and P_d = (n + 1) V_d."""
+    scene = foam("bamboo", drive=1.0, bubbles=4, bubble_area=0.25).with_overrides(
+        {"numerics.t_max": 0.6})
+    r = run(scene, tmp_path / "bamboo", progress=False)
+    s = r.summary
+    assert s["status"] == "steady" and s["n_bubbles"] == 4
+    assert abs(s["drive_pressure"] / 5.0 - 1) < 1e-3, s["drive_pressure"]
+    assert abs(s["bubble_velocity"] - 1.0) < 1e-3, s["bubble_velocity"]
+    last = r.bubbles[r.bubbles["t"] == r.bubbles["t"].max()]
+    for k, p in zip(last["bubble"], last["pressure"], strict=True):
+        assert abs(p - (5 - k)) < 5e-3 * 5  # bubble k: the n + 1 - k films downstream
+    for pts in film_polylines(r.geometry(), by="film").values():
+        assert np.ptp(pts[:, 0]) < 1e-6  # straight and vertical
+    assert s["area_drift_max"] < 1e-6
+
+
+# ------------------------------------------------------------------ staircase
+def _laplace_errors(r) -> list[float]:
+    """For every film: |Delta P - gamma kappa|, kappa from a least-squares circle through
+    its points (signed: positive when the film bulges to its right)."""
+    topo, d = r.topology, r.geometry()
+    last = r.bubbles[r.bubbles["t"] == r.bubbles["t"].max()].set_index("bubble")
+    pres = {0: 0.0, topo.driving.id: float(r.timeseries["drive_pressure"].iloc[-1])}
+    pres.update({b.id: float(last.loc[b.number, "pressure"]) for b in topo.bubbles})
+    errs = []
+    for fid, pts in film_polylines(d, by="film").items():
+        f = topo.films[fid - 1]
+        chord = pts[-1] - pts[0]
+        off = np.abs(chord[0] * (pts[:, 1] - pts[0, 1]) - chord[1] * (pts[:, 0] - pts[0, 0]))
+        if off.max() / (chord @ chord) < 1e-9:  # straight (a circle fit is singular)
+            errs.append(abs(pres[f.left] - pres[f.right]))
+            continue
+        a = np.column_stack([pts[:, 0], pts[:, 1], np.ones(len(pts))])
+        rhs = pts[:, 0] ** 2 + pts[:, 1] ** 2
+        cx, cy, c = np.linalg.lstsq(a, rhs, rcond=None)[0]
+        centre = np.array([cx / 2, cy / 2])
+        radius = math.sqrt(c + centre @ centre)
+        mid = pts[len(pts) // 2]
+        # the centre on the film's left (seen along it) <-> it bulges to its right
+        side = np.sign(chord[0] * (centre - mid)[1] - chord[1] * (centre - mid)[0])
+        kappa = side / radius
+        errs.append(abs(pres[f.left] - pres[f.right] - f.tension * kappa))
+    return errs
+
+
+@pytest.mark.evolver
+def test_static_staircase_of_six_obeys_plateau_and_laplace(tmp_path):
+    r = run(foam("staircase", bubbles=6, bubble_area=0.25), tmp_path / "st", progress=False)
+    assert r.summary["status"] == "static" and r.summary["n_bubbles"] == 6
+    ang = corner_angles(r.geometry())
+    junctions, walls = ang[ang["kind"] == "junction"], ang[ang["kind"] == "wall"]
+    assert len(junctions) == 6 and len(walls) == 8
+    assert junctions["error"].abs().max() < 0.01, junctions
+    assert walls["error"].abs().max() < 0.01, walls
+    errs = _laplace_errors(r)
+    assert len(errs) == 6 + 5 + 2 + 0 and max(errs) < 1e-3, errs
+    # the finite staircase is symmetric under the half-turn about its centre
+    b = r.bubbles.set_index("bubble")["pressure"]
+    assert abs(b[1] - b[6]) < 1e-4 and abs(b[2] - b[5]) < 1e-4 and abs(b[3] - b[4]) < 1e-4
+
+
+# ------------------------------------------------------------------ polygons
+@pytest.mark.evolver
+def test_polygon_foam_of_twelve_bubbles_static(tmp_path):
+    scene = Scene.from_toml(SCENES / "polygons_mixed.toml")
+    areas = sorted(b.area for b in build(scene)[0].bubbles)
+    assert len(areas) == 12 and areas[-1] / areas[0] > 2  # of different sizes
+    r = run(scene, tmp_path / "poly", progress=False)
+    assert r.summary["status"] == "static" and r.summary["n_bubbles"] == 12
+    ang = corner_angles(r.geometry())
+    assert ang["error"].abs().max() < 0.01, ang.sort_values("error")
+    assert max(_laplace_errors(r)) < 2e-3
+    b = r.bubbles
+    topo = r.topology
+    for num, area in zip(b["bubble"], b["area"], strict=True):
+        assert abs(area - topo.bubble(int(num)).area) < 1e-9
