@@ -232,6 +232,9 @@ def critical_velocity_search(scene: Scene, tol: float = 0.01,
     """
     if scene.drive is None:
         raise SceneError("critical search needs a driven scene ([drive] section)")
+    if scene.kind != "lens":
+        raise SceneError(f"critical search: foam.kind = {scene.kind!r} has no detachment "
+                         "test (only a lens detaches; a foam's limit is a T1, issue #13)")
     if not 1e-4 <= tol <= 0.5:
         raise SceneError(f"tol = {tol!r} is out of range: allowed [1e-4, 0.5]")
     if not 0 < bracket < 0.5 or extend < 1:

@@ -160,13 +160,17 @@ def plot_foam(run: Run, path: Path | None = None, t: float | None = None,
     cmap = plt.cm.viridis if color_by == "pressure" else plt.cm.tab10
     if values:
         lo, hi = min(values.values()), max(values.values())
-        norm = plt.Normalize(lo, hi if hi > lo else lo + 1)
+        if color_by == "n_sides":  # one colour per number of sides
+            norm = matplotlib.colors.BoundaryNorm(np.arange(lo - 0.5, hi + 1.5), cmap.N)
+        else:
+            norm = plt.Normalize(lo, hi if hi > lo else lo + 1)
         for rid, val in values.items():
             if rid in polys:
                 ax.fill(polys[rid][:, 0], polys[rid][:, 1], color=cmap(norm(val)), alpha=0.8)
         sm = plt.cm.ScalarMappable(norm=norm, cmap=cmap)
-        fig.colorbar(sm, ax=ax, label="bubble pressure" if color_by == "pressure"
-                     else "number of sides")
+        ticks = None if color_by == "pressure" else list(range(int(lo), int(hi) + 1))
+        fig.colorbar(sm, ax=ax, ticks=ticks, label="bubble pressure"
+                     if color_by == "pressure" else "number of sides")
     for r in topo.borders:
         if r.id in polys:
             ax.fill(polys[r.id][:, 0], polys[r.id][:, 1], color="0.75")

@@ -218,3 +218,100 @@ def test_polygon_foam_of_twelve_bubbles_static(tmp_path):
     topo = r.topology
     for num, area in zip(b["bubble"], b["area"], strict=True):
         assert abs(area - topo.bubble(int(num)).area) < 1e-9
+
+
+@pytest.mark.evolver
+@pytest.mark.slow
+def test_polygon_foam_of_twelve_bubbles_driven(tmp_path):
+    scene = Scene.from_toml(SCENES / "polygons_mixed.toml").with_overrides(
+        {"drive.velocity": 1.0, "numerics.t_max": 2.0})
+    r = run(scene, tmp_path / "poly", progress=False)
+    s = r.summary
+    assert s["status"] == "steady", s["reason"]
+    assert abs(s["bubble_velocity"] - 1.0) < 2e-3
+    assert s["area_drift_max"] < 1e-5
+    assert abs(s["drive_rate_error"]) < 1e-6
+
+
+# ------------------------------------------------------------------ driven staircase
+@pytest.mark.evolver
+@pytest.mark.slow
+def test_driven_staircase_travels_steadily(tmp_path):
+    """At V_d = 1 the six-bubble staircase settles into a shape that travels at V_d (no
+    film shrinks away: no T1 is needed)."""
+    scene = foam("staircase", drive=1.0, bubbles=6, bubble_area=0.25).with_overrides(
+        {"numerics.t_max": 2.0})
+    r = run(scene, tmp_path / "st", progress=False)
+    s = r.summary
+    assert s["status"] == "steady", s["reason"]
+    assert abs(s["bubble_velocity"] - 1.0) < 1e-3
+    assert s["area_drift_max"] < 1e-5
+    shortest = r.films.drop(columns="t").iloc[-1].min()
+    assert shortest > 0.1  # every film keeps a finite length
+
+
+def _junctions_rel(r) -> np.ndarray:
+    """Junction positions of the final dump, x relative to their mean, sorted by x."""
+    v = r.geometry().vertices
+    j = v.loc[v["vkind"] == 1, ["x", "y"]].to_numpy(float)
+    j = j[np.argsort(j[:, 0])]
+    j[:, 0] -= j[:, 0].mean()
+    return j
+
+
+@pytest.mark.evolver
+@pytest.mark.slow
+def test_quasi_static_limit_of_a_staircase_is_linear_in_vd(tmp_path):
+    """As V_d -> 0 the viscous-froth staircase passes through Evolver's energy-minimised
+    equilibrium at the same areas: the difference (junction positions in the foam's frame,
+    bubble pressures) falls linearly with V_d."""
+    base = foam("staircase", bubbles=6, bubble_area=0.25)
+    static = run(base, tmp_path / "static", progress=False)
+    j0 = _junctions_rel(static)
+    p0 = static.bubbles.set_index("bubble")["pressure"]
+    vs, dj, dp = [0.05, 0.1, 0.2], [], []
+    for v in vs:
+        r = run(base.with_overrides({"drive.velocity": v, "numerics.t_max": 3.0,
+                                     "numerics.steady_tol": 2e-4}),
+                tmp_path / f"v{v}", progress=False)
+        assert r.summary["status"] == "steady", r.summary["reason"]
+        dj.append(float(np.abs(_junctions_rel(r) - j0).max()))
+        last = r.bubbles[r.bubbles["t"] == r.bubbles["t"].max()].set_index("bubble")
+        dp.append(float((last["pressure"] - p0).abs().max()))
+    for d in (dj, dp):
+        slope, intercept = np.polyfit(vs, d, 1)
+        order = np.polyfit(np.log(vs), np.log(d), 1)[0]
+        print(f"quasi-static: V_d {vs} difference {d}: fit {slope:.4g} V_d + {intercept:.3g},"
+              f" log-log slope {order:.3f}")
+        assert abs(order - 1) < 0.1, (d, order)
+        assert abs(intercept) < 0.1 * slope * vs[0], (slope, intercept)
+
+
+# ------------------------------------------------------------------ wet foams
+def _wet_checks(r, contact_angle: float) -> None:
+    s = r.summary
+    assert s["status"] == "steady", s["reason"]
+    assert s["area_drift_max"] < 1e-4, s["area_drift_max"]
+    ang = corner_angles(r.geometry(), contact_angle=contact_angle)
+    assert len(ang) > 0 and ang["error"].abs().max() < 0.01, ang.sort_values("error")
+
+
+@pytest.mark.evolver
+@pytest.mark.slow
+def test_wet_bamboo_conserves_every_region_and_keeps_its_border_angles(tmp_path):
+    scene = foam("bamboo", drive=1.0, wet=True, bubbles=4, bubble_area=0.25).with_overrides(
+        {"numerics.t_max": 1.5})
+    r = run(scene, tmp_path / "wb", progress=False)
+    _wet_checks(r, 0.18)
+    assert len(r.topology.borders) == 10  # a wall border at each end of the five films
+
+
+@pytest.mark.evolver
+@pytest.mark.slow
+def test_wet_staircase_conserves_every_region_and_keeps_its_border_angles(tmp_path):
+    scene = foam("staircase", drive=1.0, wet=True, bubbles=6, bubble_area=0.25
+                 ).with_overrides({"numerics.t_max": 1.5,
+                                   "plateau_borders.area_ratio": 0.005})
+    r = run(scene, tmp_path / "ws", progress=False)
+    _wet_checks(r, 0.18)
+    assert len(r.topology.borders) == 6 + 8
