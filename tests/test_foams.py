@@ -315,3 +315,27 @@ def test_wet_staircase_conserves_every_region_and_keeps_its_border_angles(tmp_pa
     r = run(scene, tmp_path / "ws", progress=False)
     _wet_checks(r, 0.18)
     assert len(r.topology.borders) == 6 + 8
+
+
+# ------------------------------------------------------------------ resume, warm start
+@pytest.mark.evolver
+def test_foam_run_resumes_and_warm_starts_with_its_bubble_tables(tmp_path):
+    from evolver_wrap.run import resume
+
+    scene = foam("bamboo", drive=1.0, bubbles=2, bubble_area=0.3).with_overrides(
+        {"numerics.t_max": 0.12, "numerics.dump_interval": 0.05})
+    whole = run(scene.with_overrides({"numerics.t_max": 0.2}), tmp_path / "whole",
+                progress=False)
+    part = run(scene, tmp_path / "part", progress=False)
+    assert part.summary["status"] == "t_max"
+    resumed = resume(tmp_path / "part", t_max=0.2, progress=False)
+    a, b = whole.bubbles, resumed.bubbles
+    assert len(a) == len(b) and a["t"].is_monotonic_increasing
+    assert np.allclose(a.to_numpy(float), b.to_numpy(float), rtol=1e-12, atol=1e-14)
+    assert list(resumed.films.columns) == ["t", "driving|bubble_1", "bubble_1|bubble_2",
+                                           "bubble_2|downstream"]
+    assert len(resumed.films) == len(whole.films)
+    warm = run(scene.with_overrides({"drive.velocity": 1.5, "numerics.t_max": 0.1}),
+               tmp_path / "warm", progress=False, warm_start=tmp_path / "whole")
+    assert warm.topology == whole.topology
+    assert warm.bubbles["bubble"].nunique() == 2
