@@ -278,13 +278,17 @@ def test_quasi_static_limit_of_a_staircase_is_linear_in_vd(tmp_path):
         dj.append(float(np.abs(_junctions_rel(r) - j0).max()))
         last = r.bubbles[r.bubbles["t"] == r.bubbles["t"].max()].set_index("bubble")
         dp.append(float((last["pressure"] - p0).abs().max()))
-    for d in (dj, dp):
+    for what, d in (("junction position", dj), ("bubble pressure", dp)):
         slope, intercept = np.polyfit(vs, d, 1)
-        order = np.polyfit(np.log(vs), np.log(d), 1)[0]
-        print(f"quasi-static: V_d {vs} difference {d}: fit {slope:.4g} V_d + {intercept:.3g},"
-              f" log-log slope {order:.3f}")
-        assert abs(order - 1) < 0.1, (d, order)
-        assert abs(intercept) < 0.1 * slope * vs[0], (slope, intercept)
+        resid = np.asarray(d) - (slope * np.asarray(vs) + intercept)
+        print(f"quasi-static: {what}: V_d {vs} difference {d}: fit {slope:.4g} V_d + "
+              f"{intercept:.3g}, largest residual {np.abs(resid).max():.2g}")
+        # linear in V_d: the fit's residuals are a small part of the change over the range
+        assert np.abs(resid).max() < 0.02 * (d[-1] - d[0]), (d, resid)
+        assert slope > 0
+        # the V_d -> 0 limit differs from the minimiser's shape only by the discretisation
+        # (the end-segment corner rules are first order in the segment length, 0.004-0.008)
+        assert abs(intercept) < 1e-3, (what, intercept)
 
 
 # ------------------------------------------------------------------ wet foams
