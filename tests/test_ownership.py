@@ -20,7 +20,7 @@ import pytest
 
 from evolver_wrap import render as render_module
 from evolver_wrap.evolver import EvolverStalled, find_binary, launch
-from evolver_wrap.ownership import RunDirectoryBusy, owned
+from evolver_wrap.ownership import RunDirectoryBusy, die_with_parent, owned
 from evolver_wrap.run import Run, resume, run
 from evolver_wrap.scene import DEFAULT_SCENE
 
@@ -43,8 +43,11 @@ def alive(pid: int) -> bool:
 
 
 def cli(*args: str, cwd: Path) -> subprocess.Popen:
+    """``evolver-wrap ARGS`` in its own process, which gets SIGTERM if pytest dies (so a
+    killed test session leaves no wrapper, hence no Evolver, behind)."""
     return subprocess.Popen([sys.executable, "-m", "evolver_wrap.cli", *args], cwd=cwd,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=die_with_parent(signal.SIGTERM))
 
 
 def wait_for(cond, timeout: float = 300.0, what: str = "condition") -> None:
