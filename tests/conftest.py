@@ -75,6 +75,11 @@ def pytest_sessionfinish(session, exitstatus):
 
 
 def pytest_collection_modifyitems(config, items):
+    if "slow" not in (config.option.markexpr or ""):
+        slow = pytest.mark.skip(reason="slow: run with -m slow")
+        for item in items:
+            if item.get_closest_marker("slow"):
+                item.add_marker(slow)
     for item in items:
         if EVOLVER_FIXTURES & set(getattr(item, "fixturenames", ())):
             item.add_marker(pytest.mark.evolver)

@@ -8,6 +8,7 @@ uninterrupted one.
 
 from __future__ import annotations
 
+import dataclasses
 import importlib
 import signal
 import subprocess
@@ -18,7 +19,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from evolver_wrap import render as render_module
 from evolver_wrap.evolver import EvolverStalled, find_binary, launch
 from evolver_wrap.ownership import RunDirectoryBusy, die_with_parent, owned
 from evolver_wrap.run import Run, resume, run
@@ -241,7 +241,7 @@ def test_a_run_that_stalls_ends_failed_stalled_and_keeps_its_directory(tmp_path,
     """A real run made to stall on purpose (its rendered step procedure spins forever after
     t = 0.1): the launcher notices from the run's own report rate, long before timeout_s."""
     monkeypatch.setenv("EVOLVER_WRAP_STALL_MIN_S", "2")
-    real = render_module.render
+    real = run_module.render
 
     def stalling(scene):
         r = real(scene)
@@ -251,7 +251,7 @@ def test_a_run_that_stalls_ends_failed_stalled_and_keeps_its_directory(tmp_path,
             step_end, "  t_now += dt; steps += 1;\n"
             "  if t_now > 0.1 then { while 1 do { zz_stall := sqrt(2) } };\n}", 1)
         script = "zz_stall := 0\n" + script
-        return render_module.Rendered(r.datafile, script)
+        return dataclasses.replace(r, script=script)
 
     monkeypatch.setattr(run_module, "render", stalling)
     out = tmp_path / "run"
