@@ -121,6 +121,14 @@ class Run:
         """The foam's regions, films and corners by name (topology.json)."""
         return Topology.read(self.path / TOPOLOGY_FILE)
 
+    def film(self, name: str, t: float | None = None) -> Any:
+        """The (N, 2) points of the film called ``name`` (topology.json) in the dump at
+        time ``t`` (nearest; default the last), e.g. ``run.film("spanning")``."""
+        from .dump import film_polylines
+
+        fid = self.topology.film(name).id
+        return film_polylines(self.geometry(t), by="film", values=[fid])[fid]
+
     @property
     def bubbles(self) -> pd.DataFrame:
         """Per bubble and report: t, bubble, area, pressure, centroid, sides, perimeter."""

@@ -348,6 +348,10 @@ class Scene:
             data = tomllib.loads(path.read_text())
         except tomllib.TOMLDecodeError as exc:
             raise SceneError(f"{path}: not valid TOML: {exc}") from exc
+        foam = data.get("foam")
+        if isinstance(foam, dict) and isinstance(foam.get("file"), str):
+            # a foam datafile is found beside the scene file
+            foam["file"] = str((path.parent / foam["file"]).resolve())
         return cls.from_dict(data, source=str(path))
 
     def to_toml(self) -> str:

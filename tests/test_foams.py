@@ -125,6 +125,8 @@ def test_static_lens_through_the_topology_is_todays(static_run):
                                "n_sides", "perimeter"]
     assert abs(b["pressure"].iloc[0] - s["lens_pressure"]) < 1e-12
     assert b["n_sides"].iloc[0] == 2  # the two lens films (the wall is not a side)
+    span = static_run.film("spanning")  # a dump reads back by name
+    assert np.ptp(span[:, 0]) < 1e-6 and abs(span[:, 1].max() - 1.0) < 1e-12
 
 
 def test_driven_lens_through_the_topology_is_todays(steady_run):
@@ -343,3 +345,17 @@ def test_foam_run_resumes_and_warm_starts_with_its_bubble_tables(tmp_path):
                tmp_path / "warm", progress=False, warm_start=tmp_path / "whole")
     assert warm.topology == whole.topology
     assert warm.bubbles["bubble"].nunique() == 2
+
+
+def test_polygons_from_a_string_model_datafile(tmp_path):
+    """A 2D string-model datafile's bodies become the bubbles (here the rendered datafile
+    of a bamboo: its driving bubble becomes bubble 1)."""
+    (tmp_path / "foam.fe").write_text(render(foam("bamboo", bubbles=3, bubble_area=0.3))
+                                      .datafile)
+    (tmp_path / "s.toml").write_text('[foam]\nkind = "polygons"\nfile = "foam.fe"\n')
+    topo, _ = build(Scene.from_toml(tmp_path / "s.toml"))
+    areas = [b.area for b in topo.bubbles]
+    assert len(areas) == 4 and areas[1:] == pytest.approx([0.3] * 3, abs=1e-12)
+    (tmp_path / "bad.toml").write_text('[foam]\nkind = "polygons"\nfile = "nope.fe"\n')
+    with pytest.raises(SceneError, match="nope.fe"):
+        build(Scene.from_toml(tmp_path / "bad.toml"))
