@@ -263,6 +263,22 @@ def oriented(chain: FilmChain) -> FilmChain:
     return chain
 
 
+def film_table(g: FoamGraph, names: dict[int, str]) -> tuple[list[FilmChain], list[Film]]:
+    """The foam's films, oriented (see :func:`oriented`), ordered from upstream and named
+    ``<left>|<right>`` (``#2``, ... for a second film between the same two regions)."""
+    chains = sorted((oriented(c) for c in g.chains),
+                    key=lambda c: (_rank(c.left), _rank(c.right), g.xy[c.points[0]][1]))
+    films: list[Film] = []
+    seen: dict[str, int] = {}
+    for c in chains:
+        name = f"{names[c.left]}|{names[c.right]}"
+        seen[name] = seen.get(name, 0) + 1
+        if seen[name] > 1:
+            name = f"{name}#{seen[name]}"
+        films.append(Film(len(films) + 1, name, c.left, c.right))
+    return chains, films
+
+
 def dry_mesh(g: FoamGraph, width: float, segment: float, n_bubbles: int
              ) -> tuple[Mesh, list[Film]]:
     """The mesh of a dry polygon foam: films subdivided into segments of about
@@ -278,17 +294,8 @@ def dry_mesh(g: FoamGraph, width: float, segment: float, n_bubbles: int
                                    wpsi=math.pi / 2 if wall == BOTTOM else -math.pi / 2)
         else:
             vmap[v] = m.add_vertex(x, y, JUNCTION)
-    films: list[Film] = []
-    seen: dict[str, int] = {}
-    chains = sorted((oriented(c) for c in g.chains),
-                    key=lambda c: (_rank(c.left), _rank(c.right), g.xy[c.points[0]][1]))
-    for c in chains:
-        name = f"{names[c.left]}|{names[c.right]}"
-        seen[name] = seen.get(name, 0) + 1
-        if seen[name] > 1:
-            name = f"{name}#{seen[name]}"
-        film = Film(len(films) + 1, name, c.left, c.right)
-        films.append(film)
+    chains, films = film_table(g, names)
+    for c, film in zip(chains, films, strict=True):
         pts = _polyline(g, c.points, segment)
         m.add_curve(pts, vmap[c.points[0]], vmap[c.points[-1]], c.left, c.right, film=film)
     for wall, pieces in ((BOTTOM, g.bottom_regions), (TOP, g.top_regions)):

@@ -47,8 +47,7 @@ from .polygons import (
     FoamGraph,
     _error,
     _polyline,
-    _rank,
-    oriented,
+    film_table,
     region_names,
 )
 
@@ -101,17 +100,10 @@ def wet_mesh(g: FoamGraph, scene: Scene, segment: float, n_bubbles: int
     names = region_names(n_bubbles)
     m = Mesh()
     # --- films (dry polylines), trimmed at both ends
-    chains = sorted((oriented(c) for c in g.chains),
-                    key=lambda c: (_rank(c.left), _rank(c.right), g.xy[c.points[0]][1]))
-    films: list[Film] = []
-    seen: dict[str, int] = {}
+    chains, films = film_table(g, names)
     polylines = []
-    for c in chains:
-        name = f"{names[c.left]}|{names[c.right]}"
-        seen[name] = seen.get(name, 0) + 1
-        if seen[name] > 1:
-            name = f"{name}#{seen[name]}"
-        films.append(Film(len(films) + 1, name, c.left, c.right))
+    for c, film in zip(chains, films, strict=True):
+        name = film.name
         pts = _polyline(g, c.points, segment)
         # at a wall the film is cut WALL_CUT r from the wall and ends at the wall border's
         # apex below (above) the cut: the end of a slanted film is made normal to the wall
