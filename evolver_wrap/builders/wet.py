@@ -5,8 +5,8 @@ distance r/sqrt(3) from the junction, joined by border interfaces (tension gamma
 circular arcs of radius r bulging towards the junction), each interface between the border
 and the bubble between its two films. Every wall contact becomes a wall border: an apex on
 the film at distance r from the wall and two quarter circles of radius r down to wall
-corners on the wall, each between the border and the bubble on its side, meeting the wall
-at the contact angle theta. The wall under a wall border has tension -gamma/2, so that Evolver's
+corners at x -/+ r, each between the border and the bubble on its side (the ideal shape,
+zero contact angle). The wall under a wall border has tension -gamma/2, so that Evolver's
 minimisation itself sets gamma_PB cos(theta) = gamma/2 at its corners; in the dynamics the
 wall corners follow the contact-angle rule (``wpsi``: theta and pi - theta on y = 0,
 -theta and theta - pi on y = H). All borders have the same radius r, set by the bulk
@@ -55,10 +55,6 @@ if TYPE_CHECKING:
     from ..scene import Scene
 
 
-#: Where a film is cut at a wall, in border radii from the wall contact (along the film).
-WALL_CUT = 3.0
-
-
 def _trim(pts: np.ndarray, d0: float, d1: float) -> np.ndarray:
     """The part of a polyline between arc length d0 from its start and d1 from its end."""
     seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
@@ -105,10 +101,8 @@ def wet_mesh(g: FoamGraph, scene: Scene, segment: float, n_bubbles: int
     for c, film in zip(chains, films, strict=True):
         name = film.name
         pts = _polyline(g, c.points, segment)
-        # at a wall the film is cut WALL_CUT r from the wall and ends at the wall border's
-        # apex below (above) the cut: the end of a slanted film is made normal to the wall
-        d0 = WALL_CUT * r if c.points[0] in g.wall_contacts else rho
-        d1 = WALL_CUT * r if c.points[-1] in g.wall_contacts else rho
+        d0 = r if c.points[0] in g.wall_contacts else rho
+        d1 = r if c.points[-1] in g.wall_contacts else rho
         try:
             polylines.append(_trim(pts, d0, d1))
         except ValueError:
@@ -158,26 +152,17 @@ def wet_mesh(g: FoamGraph, scene: Scene, segment: float, n_bubbles: int
                 raise _error(f"junction at ({j[0]:.4g}, {j[1]:.4g}): films out of order")
             interfaces.append((_concave(a[2], b[2], j, r, segment), a[1], b[1],
                                border_of[v], a[3]))
-    # a wall border's sides: arcs of radius rw = r / cos(theta) from the apex (vertical
-    # tangent, height r) to the wall corners at x -/+ half, meeting the wall at theta, so
-    # that the start is near the contact-angle rule (the ideal shape, tangent to the wall,
-    # leaves the minimiser almost no gradient at the corners)
-    rw = r / math.cos(th)
-    half = rw * (1.0 - math.sin(th))
     for w in (BOTTOM, TOP):
         y_wall, sign = (0.0, 1.0) if w == BOTTOM else (width, -1.0)
         for v in walls[w]:
             (i, e), = ends[v]
-            cut = polylines[i][0 if e == 0 else -1]
-            x = float(cut[0])
+            x = g.xy[v][0]
             apex = m.add_vertex(x, y_wall + sign * r, APEX)
             end_vertex[(i, e)] = apex
-            pts = polylines[i]
-            polylines[i] = (np.vstack([m.xy(apex), pts]) if e == 0
-                            else np.vstack([pts, m.xy(apex)]))
-            wl = m.add_vertex(x - half, y_wall, WALL_CONTACT, constraint=w,
+            polylines[i][0 if e == 0 else -1] = m.xy(apex)
+            wl = m.add_vertex(x - r, y_wall, WALL_CONTACT, constraint=w,
                               wpsi=th if w == BOTTOM else -th)
-            wr = m.add_vertex(x + half, y_wall, WALL_CONTACT, constraint=w,
+            wr = m.add_vertex(x + r, y_wall, WALL_CONTACT, constraint=w,
                               wpsi=math.pi - th if w == BOTTOM else th - math.pi)
             corners_x[v] = (wl, wr)
             c = chains[i]
@@ -185,17 +170,16 @@ def wet_mesh(g: FoamGraph, scene: Scene, segment: float, n_bubbles: int
             toward_left, toward_right = (c.left, c.right) if e == -1 else (c.right, c.left)
             plus_x, minus_x = ((toward_left, toward_right) if w == BOTTOM
                                else (toward_right, toward_left))
-            n = segments(rw * (math.pi / 2 - th), segment)
-            cl, cr = (x - rw, y_wall + sign * r), (x + rw, y_wall + sign * r)
+            n = segments(r * math.pi / 2, segment)
+            cl, cr = (x - r, y_wall + sign * r), (x + r, y_wall + sign * r)
             b = border_of[v]
             if w == BOTTOM:
-                interfaces.append((arc(cr, rw, -math.pi / 2 - th, -math.pi, n), wr, apex, b,
-                                   plus_x))
-                interfaces.append((arc(cl, rw, 0.0, -math.pi / 2 + th, n), apex, wl, b, minus_x))
+                interfaces.append((arc(cr, r, -math.pi / 2, -math.pi, n), wr, apex, b, plus_x))
+                interfaces.append((arc(cl, r, 0.0, -math.pi / 2, n), apex, wl, b, minus_x))
                 walls_pieces.append((wl, wr, b, -0.5, w))
             else:
-                interfaces.append((arc(cl, rw, math.pi / 2 - th, 0.0, n), wl, apex, b, minus_x))
-                interfaces.append((arc(cr, rw, math.pi, math.pi / 2 + th, n), apex, wr, b, plus_x))
+                interfaces.append((arc(cl, r, math.pi / 2, 0.0, n), wl, apex, b, minus_x))
+                interfaces.append((arc(cr, r, math.pi, math.pi / 2, n), apex, wr, b, plus_x))
                 walls_pieces.append((wr, wl, b, -0.5, w))
     # --- curves: films, then interfaces (film ids after the films)
     for i, (f, pts) in enumerate(zip(films, polylines, strict=True)):
