@@ -4,13 +4,15 @@
 --out runs/NAME`` runs the grid (see :mod:`evolver_wrap.sweep`);
 ``evolver-wrap critical [scene.toml] --tol 0.01`` searches the critical driving velocity
 (see :mod:`evolver_wrap.critical`). Both take ``--set`` overrides like ``run``, and
-``--workers N`` or ``--scheduler tcp://HOST:PORT`` (Dask distributed).
+``--workers N`` or ``--scheduler tcp://HOST:PORT`` (Dask distributed); ``sweep --slurm``
+runs the points as SLURM jobs (see :mod:`evolver_wrap.slurm`).
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
+from contextlib import ExitStack
 from pathlib import Path
 
 from .cli_common import load_scene, print_json
@@ -23,15 +25,31 @@ def _load_scene(args: argparse.Namespace) -> Scene:
 
 def cmd_sweep(args: argparse.Namespace) -> int:
     """Run a grid; print the status counts. Exit 1 if any point failed or was skipped."""
+    from .slurm import settings_from_args
     from .sweep import parse_grids, sweep
 
     scene = _load_scene(args)
     grid = parse_grids(args.grid)
     out = Path(args.out) if args.out else Path("runs") / f"sweep-{scene.hash()[:8]}"
-    table = sweep(scene, grid, out, workers=args.workers, scheduler=args.scheduler,
-                  progress=False if args.quiet else None,
-                  on_locked="wait" if args.wait_locked else "skip",
-                  continuation=args.continuation)
+    slurm = settings_from_args(args, str(out))
+    with ExitStack() as stack:
+        cluster = execution = None
+        if slurm is not None:
+            from .slurm import execution_record, keep_jobs, make_cluster
+            from .sweep import cached, grid_points
+
+            timeouts = [scene.numerics.timeout_s, *grid.get("numerics.timeout_s", [])]
+            slurm.check_scene_timeout(max(timeouts))
+            todo = sum(cached(p) is None for _, p in grid_points(scene, grid, out))
+            jobs = slurm.jobs_for(todo) if todo else 0
+            if jobs:  # else every point is cached: no cluster, no job
+                cluster = stack.enter_context(make_cluster(slurm))
+                stack.enter_context(keep_jobs(cluster, jobs))
+            execution = execution_record(slurm, cluster, jobs)
+        table = sweep(scene, grid, out, workers=args.workers, scheduler=args.scheduler,
+                      cluster=cluster, progress=False if args.quiet else None,
+                      on_locked="wait" if args.wait_locked else "skip",
+                      continuation=args.continuation, execution=execution)
     counts = table["status"].value_counts().to_dict() if len(table) else {}
     n_cached = int(table["cached"].sum()) if len(table) else 0
     print_json({"points": len(table), "status": counts, "cached": n_cached,
@@ -89,6 +107,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     s.add_argument("--continuation", action="store_true",
                    help="run the points of each drive.velocity line in increasing velocity, "
                         "each from the previous steady state (same results, shorter runs)")
+    from .slurm import add_arguments
+
+    add_arguments(s)
     s.set_defaults(func=cmd_sweep)
 
     c = sub.add_parser("critical", help="search the critical driving velocity by bracketing "

@@ -411,10 +411,25 @@ def write_table(table: pd.DataFrame, out: Path) -> list[Path]:
     return written
 
 
+def execution_record(workers: int | None, scheduler: str | None,
+                     cluster: Any) -> dict[str, Any]:
+    """Where a sweep's points run: local processes, a Dask scheduler's address, or a cluster
+    object (with its job script when it has one, as dask-jobqueue clusters do)."""
+    if cluster is not None:
+        rec: dict[str, Any] = {"kind": "dask", "cluster": type(cluster).__name__}
+        if callable(getattr(cluster, "job_script", None)):
+            rec["job_script"] = cluster.job_script()
+        return rec
+    if scheduler is not None:
+        return {"kind": "dask", "scheduler": scheduler}
+    return {"kind": "local", "workers": workers or os.cpu_count() or 1}
+
+
 def sweep(scene: Scene, grid: Mapping[str, Sequence[Any]], out: str | Path,
           workers: int | None = None, scheduler: str | None = None, cluster: Any = None,
           *, progress: bool | None = None, on_locked: OnLocked = "skip",
-          continuation: bool = False) -> pd.DataFrame:
+          continuation: bool = False,
+          execution: Mapping[str, Any] | None = None) -> pd.DataFrame:
     """Run ``scene`` at every point of ``grid`` (``{"drive.velocity": [1, 2], ...}``).
 
     ``continuation``: points that differ only in ``drive.velocity`` run one after the other
@@ -424,6 +439,8 @@ def sweep(scene: Scene, grid: Mapping[str, Sequence[Any]], out: str | Path,
     Writes one run directory per point under ``out``, ``sweep.json`` and the results table
     (see the module docstring for the cache and lock rules), and returns the table. Runs go
     to local processes, or to Dask with ``scheduler``/``cluster`` (see :func:`run_points`).
+    ``sweep.json["execution"]`` records where they ran: ``execution`` if given (the CLI's
+    ``--slurm`` settings), else what :func:`execution_record` finds.
     """
     out = Path(out)
     pairs = grid_points(scene, grid, out, on_locked)
@@ -432,6 +449,8 @@ def sweep(scene: Scene, grid: Mapping[str, Sequence[Any]], out: str | Path,
         "base_scene": scene.to_dict(), "base_scene_hash": scene.hash(),
         "grid": {k: list(v) for k, v in grid.items()},
         "points": [p.out.name for _, p in pairs],
+        "execution": dict(execution) if execution is not None
+        else execution_record(workers, scheduler, cluster),
         "written": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
     })
     chains = velocity_chains([params for params, _ in pairs]) if continuation else None

@@ -4,6 +4,10 @@ they carry the marker ``evolver`` and are skipped, saying why, where no binary i
 
 from __future__ import annotations
 
+import subprocess
+import sys
+import sysconfig
+import venv
 from pathlib import Path
 
 import pytest
@@ -12,6 +16,7 @@ from evolver_wrap.evolver import EvolverNotFound, find_binary
 from evolver_wrap.scene import PRESETS, Numerics, Scene
 
 FIXTURES = Path(__file__).parent / "fixtures"
+SOURCE = Path(__file__).resolve().parent.parent
 
 #: Fixtures that start Evolver: a test using one needs the binary whatever its own marks.
 EVOLVER_FIXTURES = {"static_run", "steady_run"}
@@ -55,3 +60,34 @@ def steady_run(request, tmp_path_factory):
     numerics = Numerics(**{**PRESETS[request.param], "t_max": 3.0, "preset": request.param})
     return run(Scene(numerics=numerics), tmp_path_factory.mktemp("steady") / "run",
                progress=False)
+
+
+@pytest.fixture(scope="session")
+def installed(tmp_path_factory) -> Path:
+    """The python of a fresh venv holding the wheel built from the source tree (no ``-e``);
+    it borrows this environment's third-party packages through a ``.pth`` path line, which
+    runs none of their ``.pth`` hooks, so the editable install is not visible there
+    (test_install, test_slurm)."""
+    root = tmp_path_factory.mktemp("install")
+    wheels = root / "wheels"
+    build = subprocess.run(
+        [sys.executable, "-m", "pip", "wheel", "--no-deps", "-q",
+         "-w", str(wheels), str(SOURCE)], capture_output=True, text=True, timeout=300)
+    assert build.returncode == 0, build.stderr[-2000:]
+    (wheel,) = wheels.glob("evolver_wrap-*.whl")
+    env = root / "venv"
+    venv.EnvBuilder(with_pip=False).create(env)
+    python = env / "bin" / "python"
+    site = subprocess.run([str(python), "-c", "import sysconfig; print(sysconfig.get_paths()"
+                           "['purelib'])"], capture_output=True, text=True, check=True)
+    ours = Path(site.stdout.strip())
+    (ours / "_borrowed_deps.pth").write_text(sysconfig.get_paths()["purelib"] + "\n")
+    inst = subprocess.run(
+        [sys.executable, "-m", "pip", "--python", str(python), "install", "-q", "--no-deps",
+         str(wheel)], capture_output=True, text=True, timeout=300)
+    if inst.returncode != 0 and "no such option: --python" in inst.stderr:
+        inst = subprocess.run([sys.executable, "-m", "pip", "install", "-q", "--no-deps",
+                               "--target", str(ours), str(wheel)],
+                              capture_output=True, text=True, timeout=300)
+    assert inst.returncode == 0, inst.stderr[-2000:]
+    return python

@@ -2,20 +2,18 @@
 virtual environment, runs a static and a driven scene from a folder that is not the source
 tree, and serves a Dask LocalCluster whose worker processes import that installation.
 
-The fresh venv borrows the test environment's third-party packages (numpy, pandas, dask...)
-through a ``.pth`` path line (which adds their folder but runs none of its ``.pth`` hooks,
-so the editable install of the source tree is *not* visible there); evolver_wrap itself
-comes only from the wheel.
+The wheel and its venv are the session fixture ``installed`` (conftest.py, shared with
+test_slurm). The fresh venv borrows the test environment's third-party packages (numpy,
+pandas, dask...) through a ``.pth`` path line (which adds their folder but runs none of its
+``.pth`` hooks, so the editable install of the source tree is *not* visible there);
+evolver_wrap itself comes only from the wheel.
 """
 
 from __future__ import annotations
 
 import json
 import subprocess
-import sys
-import sysconfig
 import textwrap
-import venv
 from pathlib import Path
 
 import pytest
@@ -23,34 +21,6 @@ import pytest
 pytestmark = pytest.mark.evolver
 
 SOURCE = Path(__file__).resolve().parent.parent
-
-
-@pytest.fixture(scope="module")
-def installed(tmp_path_factory) -> Path:
-    """The python of a fresh venv holding the wheel built from the source tree."""
-    root = tmp_path_factory.mktemp("install")
-    wheels = root / "wheels"
-    build = subprocess.run(
-        [sys.executable, "-m", "pip", "wheel", "--no-deps", "-q",
-         "-w", str(wheels), str(SOURCE)], capture_output=True, text=True, timeout=300)
-    assert build.returncode == 0, build.stderr[-2000:]
-    (wheel,) = wheels.glob("evolver_wrap-*.whl")
-    env = root / "venv"
-    venv.EnvBuilder(with_pip=False).create(env)
-    python = env / "bin" / "python"
-    site = subprocess.run([str(python), "-c", "import sysconfig; print(sysconfig.get_paths()"
-                           "['purelib'])"], capture_output=True, text=True, check=True)
-    ours = Path(site.stdout.strip())
-    (ours / "_borrowed_deps.pth").write_text(sysconfig.get_paths()["purelib"] + "\n")
-    inst = subprocess.run(
-        [sys.executable, "-m", "pip", "--python", str(python), "install", "-q", "--no-deps",
-         str(wheel)], capture_output=True, text=True, timeout=300)
-    if inst.returncode != 0 and "no such option: --python" in inst.stderr:
-        inst = subprocess.run([sys.executable, "-m", "pip", "install", "-q", "--no-deps",
-                               "--target", str(ours), str(wheel)],
-                              capture_output=True, text=True, timeout=300)
-    assert inst.returncode == 0, inst.stderr[-2000:]
-    return python
 
 
 def _run(python: Path, code: str, cwd: Path, timeout: float = 600) -> dict:
