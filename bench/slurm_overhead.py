@@ -6,11 +6,11 @@ The queue is the one the tests start (tests/slurm_queue.py: munged, slurmctld, s
 machine, needs root and the Debian packages slurm-wlm and munge). Both modes run the same 16
 points (coarse numerics, drive.velocity 1.0-2.5, t_max 0.05: a few CPU s each) with two
 parallel slots: ``local`` is ``sweep(workers=2)`` (a process pool); ``slurm`` is what
-``evolver-wrap sweep --slurm --slurm-jobs 2`` builds (:func:`evolver_wrap.slurm.make_cluster`:
-adaptive, at most 2 one-core jobs, each one Dask worker), timed from building the cluster to
-closing it, so job submission and worker start-up are included. Every repeat runs into a
-fresh directory (no cache); the modes alternate (local, slurm, local, slurm, ...) so that
-machine load hits them alike.
+``evolver-wrap sweep --slurm --slurm-jobs 2`` builds (:func:`evolver_wrap.slurm.make_cluster`
+and :func:`~evolver_wrap.slurm.keep_jobs`: 2 one-core jobs, each one Dask worker), timed
+from building the cluster to closing it, so job submission and worker start-up are
+included. Every repeat runs into a fresh directory (no cache); the modes alternate (local,
+slurm, local, slurm, ...) so that machine load hits them alike.
 
 Per mode: the wall time of the sweep, the sum of the points' own ``wall_s`` (run() inside the
 worker) and the overhead per point = (wall x slots - sum of point walls) / points: the time a
@@ -36,7 +36,7 @@ from pathlib import Path
 import pandas as pd
 
 from evolver_wrap.scene import DEFAULT_SCENE
-from evolver_wrap.slurm import SlurmSettings, make_cluster
+from evolver_wrap.slurm import SlurmSettings, keep_jobs, make_cluster
 from evolver_wrap.sweep import sweep
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
@@ -56,8 +56,10 @@ def one_sweep(mode: str, grid: dict, out: Path, queue) -> dict:
         settings = SlurmSettings(queue=queue.partition, cores=1, memory="1GB",
                                  walltime="00:30:00", jobs=SLOTS, interface="lo",
                                  log_directory=str(out.parent / f"{out.name}-logs"))
-        with make_cluster(settings, scheduler_options={"dashboard_address": "127.0.0.1:0"}
-                          ) as cluster:
+        dashboard = {"dashboard_address": "127.0.0.1:0"}
+        jobs = settings.jobs_for(len(grid["drive.velocity"]))
+        with make_cluster(settings, scheduler_options=dashboard) as cluster, \
+                keep_jobs(cluster, jobs):
             table = sweep(scene, grid, out, cluster=cluster, progress=False)
     wall = time.perf_counter() - t0
     if set(table["status"]) != {"t_max"} or table["cached"].any():

@@ -16,6 +16,7 @@ filesystem shared by all of them.
 from __future__ import annotations
 
 import argparse
+import getpass
 import math
 import re
 import subprocess
@@ -176,10 +177,11 @@ def keep_jobs(cluster: Any, jobs: int, every_s: float = 30.0) -> Iterator[int]:
 
 
 def _lost_jobs(cluster: Any) -> list[str]:
-    """Names (in ``cluster.workers``) of the jobs no longer in the queue."""
+    """Names (in ``cluster.workers``) of the jobs no longer in the queue (this user's
+    pending, running or completing jobs)."""
     try:
-        out = subprocess.run(["squeue", "-h", "-o", "%i"], capture_output=True, text=True,
-                             timeout=60)
+        out = subprocess.run(["squeue", "-h", "-u", getpass.getuser(), "-o", "%i"],
+                             capture_output=True, text=True, timeout=60)
     except (OSError, subprocess.TimeoutExpired):
         return []
     if out.returncode != 0:  # the controller did not answer: try again next time
