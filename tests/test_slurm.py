@@ -34,8 +34,8 @@ distributed = pytest.importorskip("distributed")
 
 SOURCE = Path(__file__).resolve().parent.parent
 GRID = {"drive.velocity": [1.0, 2.0]}
-#: a point long enough (~6 CPU s) to be caught mid-run
-LONG = BASE.with_overrides({"numerics.t_max": 0.3, "drive.velocity": 2.0})
+#: the point whose job is cancelled mid-run (~3 CPU s; it is caught as soon as Evolver runs)
+CANCELLED = BASE.with_overrides({"drive.velocity": 2.5})
 
 
 @pytest.fixture(scope="session")
@@ -222,7 +222,7 @@ def test_scancel_mid_point_reruns_it(slurm_queue, slurm_cluster, tmp_path):
     out = tmp_path / "sw"
     result: dict = {}
     thread = threading.Thread(target=lambda: result.update(table=sweep(
-        LONG, {"lens.area": [0.205]}, out, cluster=cluster, progress=False)))
+        CANCELLED, {"lens.area": [0.205]}, out, cluster=cluster, progress=False)))
     thread.start()
     end = time.monotonic() + 120
     manifest = {}
@@ -244,13 +244,13 @@ def test_scancel_mid_point_reruns_it(slurm_queue, slurm_cluster, tmp_path):
         time.sleep(0.2)
     assert job not in dict(slurm_queue.jobs())
     assert not _alive(old_evolver) and not _alive(old_wrapper)
-    point = Point(LONG.with_overrides({"lens.area": 0.205}), run_dir)
+    point = Point(CANCELLED.with_overrides({"lens.area": 0.205}), run_dir)
     assert cached(point) is None  # the half-written directory is not a result
     thread.join(timeout=180)
     assert not thread.is_alive(), "the sweep did not finish after the cancel"
     row = result["table"].iloc[0]
-    assert row["status"] == "t_max" and row["t_end"] == pytest.approx(0.3) and \
-        not row["cached"]
+    assert row["status"] == "t_max" and not row["cached"]
+    assert row["t_end"] == pytest.approx(CANCELLED.numerics.t_max)
     m = Run(run_dir).manifest
     assert m["wrapper_pid"] != old_wrapper and m["evolver_pid"] != old_evolver
     assert datetime.fromisoformat(m["start"]).timestamp() >= int(cancelled_at)
