@@ -36,6 +36,15 @@ class QueueUnavailable(RuntimeError):
     """The one-node queue cannot start here (the message says why)."""
 
 
+def _binary(name: str) -> str | None:
+    """Full path of a SLURM or munge program (the daemons live in /usr/sbin, which a
+    user's PATH may lack)."""
+    found = shutil.which(name)
+    if found is None and Path("/usr/sbin", name).exists():
+        found = str(Path("/usr/sbin", name))
+    return found
+
+
 def _free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
@@ -44,7 +53,8 @@ def _free_port() -> int:
 
 def _node_line() -> tuple[str, int, int]:
     """(hardware part of the ``NodeName`` line, CPUs, MB of memory) from ``slurmd -C``."""
-    out = subprocess.run(["slurmd", "-C"], capture_output=True, text=True, timeout=30)
+    out = subprocess.run([_binary("slurmd") or "slurmd", "-C"], capture_output=True,
+                         text=True, timeout=30)
     first = out.stdout.splitlines()[0] if out.stdout else ""
     fields = dict(f.split("=", 1) for f in first.split() if "=" in f)
     if out.returncode != 0 or "CPUs" not in fields:
@@ -112,8 +122,7 @@ def start_queue(root: Path, timeout: float = 60) -> SlurmQueue:
     """Start a one-node queue under ``root`` and wait until its node is idle."""
     if os.geteuid() != 0:
         raise QueueUnavailable("the one-node SLURM queue needs root (slurmd starts jobs)")
-    missing = [d for d in (*DAEMONS, "sbatch", "squeue", "scancel")
-               if shutil.which(d) is None and not Path("/usr/sbin", d).exists()]
+    missing = [d for d in (*DAEMONS, "sbatch", "squeue", "scancel") if _binary(d) is None]
     if missing:
         raise QueueUnavailable(f"not installed: {', '.join(missing)} "
                                "(apt-get install slurm-wlm munge)")
@@ -160,11 +169,11 @@ PartitionName={PARTITION} Nodes={node} Default=YES MaxTime=INFINITE State=UP
     q = SlurmQueue(root, conf, node, cpus, mem)
     env = q.env()
     commands = {
-        "munged": ["munged", "--foreground", "--force", f"--socket={sock}",
+        "munged": [_binary("munged"), "--foreground", "--force", f"--socket={sock}",
                    f"--key-file={key}", f"--log-file={root}/log/munged.log",
                    f"--pid-file={root}/run/munged.pid", f"--seed-file={root}/munge/seed"],
-        "slurmctld": ["slurmctld", "-D", "-c", "-f", str(conf)],
-        "slurmd": ["slurmd", "-D", "-f", str(conf), "-N", node],
+        "slurmctld": [_binary("slurmctld"), "-D", "-c", "-f", str(conf)],
+        "slurmd": [_binary("slurmd"), "-D", "-f", str(conf), "-N", node],
     }
     try:
         for name in DAEMONS:
