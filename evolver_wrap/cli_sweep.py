@@ -53,7 +53,9 @@ def cmd_critical(args: argparse.Namespace) -> int:
                                        v_hi=args.v_hi, warm_start=not args.no_warm_start,
                                        bracket=args.bracket, workers=args.workers,
                                        scheduler=args.scheduler,
-                                       progress=False if args.quiet else None)
+                                       progress=False if args.quiet else None,
+                                       method=args.method, v_start=args.v_start,
+                                       from_rest=args.from_rest, max_runs=args.max_runs)
     except CriticalSearchError as exc:
         print(f"evolver-wrap: error: {exc}", file=sys.stderr)
         return 2
@@ -91,15 +93,28 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "each from the previous steady state (same results, shorter runs)")
     s.set_defaults(func=cmd_sweep)
 
-    c = sub.add_parser("critical", help="search the critical driving velocity by bracketing "
-                                        "and k-section on drive.velocity")
+    c = sub.add_parser("critical", help="search the critical driving velocity: the fold of "
+                                        "the steady branch by continuation (default), or "
+                                        "bisection")
     _common(c)
+    c.add_argument("--method", choices=("fold", "bisect"), default="fold",
+                   help="fold: continuation along V_d from --v-start, steered by the branch "
+                        "h(V) and the relaxation rates (no theory); bisect: bracket around "
+                        "the dry theory's V_c and k-section")
     c.add_argument("--tol", type=float, default=0.01,
                    help="stop when (v_hi - v_lo) / v_hi < tol (default 0.01)")
-    c.add_argument("--v-lo", type=float, default=None, help="initial lower end (steady)")
-    c.add_argument("--v-hi", type=float, default=None, help="initial upper end (detached)")
+    c.add_argument("--v-start", type=float, default=None,
+                   help="fold: first velocity, run from rest (default 1.0)")
+    c.add_argument("--from-rest", action="store_true",
+                   help="fold: then check with cold runs whether a lens started from rest "
+                        "stays on at the fold's lower edge")
+    c.add_argument("--max-runs", type=int, default=16, help="fold: most velocities tried")
+    c.add_argument("--v-lo", type=float, default=None,
+                   help="bisect: initial lower end (steady)")
+    c.add_argument("--v-hi", type=float, default=None,
+                   help="bisect: initial upper end (detached)")
     c.add_argument("--bracket", type=float, default=0.05,
-                   help="initial half-width around the dry theory's V_c (default 0.05)")
+                   help="bisect: initial half-width around the dry theory's V_c (0.05)")
     c.add_argument("--no-warm-start", action="store_true",
                    help="cold starts only (currently always the case: warm start is a no-op)")
     c.add_argument("--out", help="search directory (default runs/critical-<scene hash>)")

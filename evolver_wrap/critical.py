@@ -39,6 +39,9 @@ import numpy as np
 
 from . import theory
 from .files import atomic_write_json
+from .fold import FoldEstimate, fold_estimate
+from .relaxation import relaxation
+from .run import TIMESERIES_FILE, read_timeseries
 from .scene import Scene, SceneError, max_implicit_dt
 from .sweep import Point, point_name, run_points
 
@@ -66,6 +69,11 @@ class Trial:
     cached: bool = False
     extended: bool = False  #: True for the repeat of an undecided run with a longer t_max
     warm_from: str | None = None  #: the run it started from (None: a cold start)
+    #: continuation search: the tail of the height (evolver_wrap.relaxation)
+    trend: str | None = None
+    rate: float | None = None  #: slowest relaxation rate
+    height_limit: float | None = None  #: the steady height the run heads for
+    verdict: str | None = None  #: lo (on the branch) | hi (left it) | undecided | error
 
 
 @dataclass
@@ -82,6 +90,12 @@ class CriticalSearch:
     trials: list[Trial] = field(default_factory=list)
     undecided: list[float] = field(default_factory=list)  #: still t_max after extension
     path: str | None = None
+    method: str = "bisect"  #: bisect | fold (continuation along V, see fold_search)
+    #: half-width of the interval holding V_c (bisect: half the bracket)
+    uncertainty: float | None = None
+    fold: dict[str, Any] | None = None  #: fold search: the estimators (FoldEstimate)
+    #: the largest V_d at which a lens started from rest stays on, where it was checked
+    from_rest: dict[str, Any] | None = None
 
     @property
     def rel_width(self) -> float | None:
@@ -92,6 +106,8 @@ class CriticalSearch:
     def as_dict(self) -> dict[str, Any]:
         d = asdict(self)
         d["rel_width"] = self.rel_width
+        d["rel_uncertainty"] = (self.uncertainty / self.velocity
+                                if self.uncertainty is not None and self.velocity else None)
         if self.velocity is not None and self.theory_velocity:
             d["rel_diff_theory"] = self.velocity / self.theory_velocity - 1
         return d
@@ -160,8 +176,12 @@ class _Search:
         self.trials: list[Trial] = []
         self.verdict: dict[float, str] = {}  # velocity -> lo | hi | undecided | error
         self.round = 0
+        self.use_dynamics = False  # fold search: t_max runs judged by their tails
 
-    def _points(self, vs: Sequence[float], t_max: float | None) -> list[Point]:
+    def _points(self, vs: Sequence[float], t_max: float | None,
+                warm: Path | None | str = "nearest") -> list[Point]:
+        """Points at velocities ``vs``; ``warm``: "nearest" (warm_start_source), a run
+        directory, or None (cold); the repeat of an undecided run always continues it."""
         pts = []
         for v in vs:
             params: dict[str, Any] = {"drive.velocity": v}
@@ -172,8 +192,13 @@ class _Search:
                 # fast lenses: the implicit step shrinks to its limit at this velocity
                 params["numerics.dt"] = max_implicit_dt(n.segment_min, v)
             scene = self.scene.with_overrides(params)
-            warm = warm_start_source(scene, self.trials, v) if self.warm_start else None
-            pts.append(Point(scene, self.out / point_name(params, scene), warm_from=warm))
+            src: Path | None = None
+            if self.warm_start:
+                own = [t for t in self.trials if t.velocity == v and t.status == "t_max"]
+                src = (Path(own[-1].run_dir) if own
+                       else warm_start_source(scene, self.trials, v) if warm == "nearest"
+                       else Path(warm) if warm is not None else None)
+            pts.append(Point(scene, self.out / point_name(params, scene), warm_from=src))
         return pts
 
     def _record(self, vs: Sequence[float], pts: Sequence[Point],
@@ -185,24 +210,45 @@ class _Search:
                 height=r.get("height"), drive_pressure=r.get("drive_pressure"),
                 reason=r.get("reason"), cached=bool(r.get("cached")), extended=extended,
                 warm_from=str(p.warm_from) if p.warm_from is not None else None))
-            self.verdict[v] = _classify(str(r.get("status")))
+            kind = _classify(str(r.get("status")))
+            if self.use_dynamics and kind in ("lo", "undecided"):
+                kind = self._read_dynamics(self.trials[-1], kind, extended)
+            self.verdict[v] = kind
+            self.trials[-1].verdict = kind
 
-    def evaluate(self, vs: Sequence[float]) -> None:
+    @staticmethod
+    def _read_dynamics(t: Trial, kind: str, extended: bool) -> str:
+        """Rate and limit of a steady run's tail; the verdict of a t_max run from its tail:
+        diverging (|dh/dt| growing again: past the fold) decides at once, converging only
+        after the repeat (a run heading for the ghost of a fold also slows down first)."""
+        rel = relaxation(read_timeseries(Path(t.run_dir) / TIMESERIES_FILE))
+        t.trend, t.rate, t.height_limit = rel.trend, rel.rate, rel.limit
+        if kind == "lo":
+            if t.height_limit is None:
+                t.height_limit = t.height
+            return kind
+        if rel.trend == "diverging":
+            return "hi"
+        if extended and rel.trend == "converging":
+            return "lo"
+        return "undecided"
+
+    def evaluate(self, vs: Sequence[float], warm: Path | None | str = "nearest") -> None:
         """Run the velocities not yet decided; repeat undecided ones once with a longer
-        t_max."""
+        t_max (continuing from where they stopped)."""
         vs = [v for v in dict.fromkeys(vs) if v not in self.verdict]
         if not vs:
             return
         self.round += 1
         label = f"critical round {self.round}"
-        pts = self._points(vs, None)
+        pts = self._points(vs, None, warm)
         self._record(vs, pts, run_points(pts, self.workers, self.progress, label,
                                          scheduler=self.scheduler, cluster=self.cluster),
                      extended=False)
         again = [v for v in vs if self.verdict[v] == "undecided"]
         if again:
             t_long = self.scene.numerics.t_max * self.extend
-            pts = self._points(again, t_long)
+            pts = self._points(again, t_long, warm)
             self._record(again, pts,
                          run_points(pts, self.workers, self.progress, label + " (longer)",
                                     scheduler=self.scheduler, cluster=self.cluster),
@@ -212,6 +258,12 @@ class _Search:
         """Trials that ended neither steady, detached nor t_max (failed, locked, ...)."""
         return [t for t in self.trials if _classify(t.status) == "error"]
 
+    def decided(self, kind: str) -> list[Trial]:
+        """The last trial of every velocity whose verdict is ``kind``."""
+        last = {t.velocity: t for t in self.trials}
+        return sorted((t for v, t in last.items() if self.verdict.get(v) == kind),
+                      key=lambda t: t.velocity)
+
 
 def critical_velocity_search(scene: Scene, tol: float = 0.01,
                              out: str | Path = Path("runs/critical"),
@@ -219,9 +271,16 @@ def critical_velocity_search(scene: Scene, tol: float = 0.01,
                              warm_start: bool = True, *, bracket: float = 0.05,
                              extend: float = 2.0, workers: int | None = None,
                              scheduler: str | None = None, cluster: Any = None,
-                             max_expansions: int = 6, progress: bool | None = None
+                             max_expansions: int = 6, progress: bool | None = None,
+                             method: str = "fold", v_start: float | None = None,
+                             from_rest: bool = False, max_runs: int = 16
                              ) -> CriticalSearch:
     """Find the largest driving velocity with a steady lens (see the module docstring).
+
+    ``method="fold"`` (the default): :func:`fold_search`, continuation along V_d from
+    ``v_start`` with the fold located from the steady branch and the relaxation rates (no
+    theory; ``v_lo``/``v_hi``/``bracket``/``max_expansions`` are not used, ``max_runs``
+    bounds it). ``method="bisect"``: the bracket and k-section below.
 
     ``scene`` is the driven scene (its ``drive.velocity`` is ignored); ``tol`` the relative
     bracket width to reach; ``v_lo``/``v_hi`` an initial bracket (default: the dry theory's
@@ -236,6 +295,14 @@ def critical_velocity_search(scene: Scene, tol: float = 0.01,
         raise SceneError(f"tol = {tol!r} is out of range: allowed [1e-4, 0.5]")
     if not 0 < bracket < 0.5 or extend < 1:
         raise SceneError("bracket must be in (0, 0.5) and extend >= 1")
+    if method not in ("fold", "bisect"):
+        raise SceneError(f"method = {method!r}: allowed fold, bisect")
+    if v_lo is not None and v_hi is not None and not 0 < v_lo < v_hi:
+        raise SceneError(f"need 0 < v_lo < v_hi, got v_lo={v_lo!r}, v_hi={v_hi!r}")
+    if method == "fold":
+        return fold_search(scene, tol=tol, out=out, v_start=v_start, warm_start=warm_start,
+                           extend=extend, from_rest=from_rest, max_runs=max_runs,
+                           progress=progress)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     workers = max(1, workers or os.cpu_count() or 1)
@@ -271,7 +338,8 @@ def critical_velocity_search(scene: Scene, tol: float = 0.01,
                              reason=reason, theory_velocity=vc, trials=list(s.trials),
                              undecided=sorted(v for v, k in s.verdict.items()
                                               if k == "undecided"),
-                             path=str(out / CRITICAL_FILE))
+                             path=str(out / CRITICAL_FILE), method="bisect",
+                             uncertainty=None if mid is None else (hi_ - lo_) / 2)
         _write(out, meta, res)
         return res
 
@@ -331,6 +399,195 @@ def critical_velocity_search(scene: Scene, tol: float = 0.01,
         reason += (f"; warning: steady above the detached V_d={hi:g} at "
                    f"{', '.join(f'{v:g}' for v in inverted)} (non-monotonic)")
     return finish(True, reason, lo, hi)
+
+
+#: First velocity of a fold search when none is given (slow: steady for every lens here).
+V_START = 1.0
+#: Velocity factor between runs while nothing predicts the fold yet.
+GROWTH = 1.5
+#: A run goes this fraction of the way from the fastest steady run to the predicted fold.
+APPROACH = 0.6
+#: A fold estimate counts only when the fastest steady run is this close to it (relative):
+#: the branch fits extrapolate no further.
+EXTRAPOLATE_MAX = 0.05
+#: Cold runs of the from-rest check (the first at the fold's lower edge).
+FROM_REST_RUNS = 3
+
+
+def _next_velocity(lo: float, hi: float | None, est: FoldEstimate, tol: float) -> float:
+    """The next velocity of a fold search, steered by the fold estimates.
+
+    No upper end yet: APPROACH of the way to the lowest estimate (a run past the fold is the
+    costly one), or GROWTH x lo while nothing predicts it; once lo is within tol / 2 of the
+    estimate, a probe tol / 2 above it, to find the upper end. With both ends: the estimate,
+    kept inside the middle half of the bracket (each run shrinks it by a quarter at least).
+    """
+    target = min([x for x in est.estimates.values() if x > lo and (hi is None or x < hi)],
+                 default=None)
+    if hi is None:
+        if target is None:
+            nxt = lo * GROWTH
+        elif target - lo <= tol / 2 * target:
+            nxt = target * (1 + tol / 2)
+        else:
+            nxt = lo + APPROACH * (target - lo)
+    else:
+        t = (lo + hi) / 2 if target is None else target
+        nxt = min(max(t, lo + 0.25 * (hi - lo)), lo + 0.75 * (hi - lo))
+    return _round(max(nxt, lo * (1 + tol / 8)))
+
+
+def fold_search(scene: Scene, tol: float = 0.01, out: str | Path = Path("runs/critical"),
+                v_start: float | None = None, warm_start: bool = True, *,
+                extend: float = 2.0, from_rest: bool = False, max_runs: int = 16,
+                progress: bool | None = None) -> CriticalSearch:
+    """The end of the branch of steady states (a saddle-node fold), by continuation along V_d.
+
+    Runs go one after another, each from the fastest steady state so far (warm start), the
+    first from rest at ``v_start`` (default V_START: no theory). Every run's tail gives the
+    steady height it heads for and its slowest relaxation rate
+    (:func:`evolver_wrap.relaxation.relaxation`); the next velocity goes APPROACH of the way
+    to the fold predicted from them (:func:`evolver_wrap.fold.fold_estimate`: cubic V(h),
+    the sqrt normal form, rate^2 -> 0), or GROWTH x faster while nothing predicts it. A run
+    that detaches, or whose |dh/dt| grows again (it passed the fold), bounds the fold from
+    above and the next one starts again from the fastest steady state. A t_max run is
+    continued once (``extend``) and then judged by its tail.
+
+    Stops when the interval holding every estimate has relative half-width <= tol / 2 (the
+    fastest steady run within EXTRAPOLATE_MAX of it), or the bracket is narrower than tol.
+    ``from_rest``: cold runs then check whether a lens started from rest stays on at the
+    fold's lower edge, and bisect below it if not (at most FROM_REST_RUNS runs; field
+    ``from_rest``). Writes ``critical.json`` after every run; for a dry lens the theory's
+    V_c is recorded as a check, never used.
+    """
+    if scene.drive is None:
+        raise SceneError("critical search needs a driven scene ([drive] section)")
+    if not 1e-4 <= tol <= 0.5:
+        raise SceneError(f"tol = {tol!r} is out of range: allowed [1e-4, 0.5]")
+    if extend < 1:
+        raise SceneError(f"extend = {extend!r}: must be >= 1")
+    if max_runs < 3:
+        raise SceneError(f"max_runs = {max_runs!r}: must be >= 3")
+    v = _round(v_start if v_start is not None else V_START)
+    if not 0 < v <= 100:
+        raise SceneError(f"v_start = {v_start!r} is out of range: allowed (0, 100]")
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    vc = None if scene.wet else theory_seed(scene)
+    s = _Search(scene, out, extend, 1, None, None, progress, warm_start)
+    s.use_dynamics = True
+    meta: dict[str, Any] = {
+        "scene": scene.to_dict(), "scene_hash": scene.hash(), "tol": tol, "method": "fold",
+        "seed": {"v_start": v, "source": "v_start (no theory)", "theory_velocity": vc,
+                 "theory_use": "check only (dry lens)" if vc else None},
+        "extend": extend, "workers": 1,
+        "warm_start": {"requested": warm_start, "used": False,
+                       "note": "continuation: each run starts from the fastest steady state "
+                               "so far; an undecided run's repeat continues from its end"},
+        "meaning": "velocity: the fold (end of the branch of steady states, reached by "
+                   "continuation along V_d); from_rest: the largest V_d at which a lens "
+                   "started from rest stays on, where checked"}
+    est = FoldEstimate(None, None)
+    lo = hi = None
+    converged, reason = False, ""
+    while True:
+        if len(s.verdict) >= max_runs:
+            reason = f"fold not located to tol after {max_runs} velocities"
+            break
+        steady = s.decided("lo")
+        s.evaluate([v], warm=Path(steady[-1].run_dir) if steady else None)
+        if s.errors():
+            t = s.errors()[0]
+            reason = f"run at V_d={t.velocity:g} ended {t.status}: {t.reason}"
+            break
+        if s.verdict[v] == "undecided":
+            reason = (f"undecided at V_d={v:g}: still t_max after t_max x {extend:g} with no "
+                      "clear trend; raise numerics.t_max")
+            break
+        steady = s.decided("lo")
+        lo = steady[-1].velocity if steady else None
+        his = [t.velocity for t in s.decided("hi") if lo is None or t.velocity > lo]
+        hi = min(his) if his else None
+        if lo is None:  # the first velocity already leaves the branch: start lower, cold
+            v = _round(v / GROWTH)
+            continue
+        est = fold_estimate([t.velocity for t in steady],
+                            [t.height_limit if t.height_limit is not None else t.height
+                             for t in steady], [t.rate for t in steady], lo, hi)
+        _write(out, meta, _fold_result(s, tol, vc, lo, hi, est, False, "in progress"))
+        if hi is not None and (hi - lo) / hi < tol:
+            converged, reason = True, "bracket narrower than tol"
+            break
+        v = _next_velocity(lo, hi, est, tol)
+        if v in s.verdict:
+            reason = f"bracket [{lo:g}, {hi:g}] cannot be split at {_DIGITS} digits"
+            converged = hi is not None and (hi - lo) / hi < 2 * tol
+            break
+    meta["warm_start"]["used"] = any(t.warm_from for t in s.trials)
+    res = _fold_result(s, tol, vc, lo, hi, est, converged, reason)
+    if from_rest and converged and res.velocity is not None:
+        res.from_rest = _from_rest(scene, out / "from_rest", res, tol, extend, progress)
+    _write(out, meta, res)
+    return res
+
+
+def _fold_result(s: _Search, tol: float, vc: float | None, lo: float | None,
+                 hi: float | None, est: FoldEstimate, converged: bool,
+                 reason: str) -> CriticalSearch:
+    # both ends measured: the midpoint (the estimates steer the search and are evidence)
+    velocity = u = None
+    if lo is not None and hi is not None:
+        velocity, u = (lo + hi) / 2, (hi - lo) / 2
+    return CriticalSearch(
+        velocity=None if velocity is None else float(f"{velocity:.6g}"), v_lo=lo, v_hi=hi,
+        tol=tol, converged=converged, reason=reason, theory_velocity=vc,
+        trials=list(s.trials),
+        undecided=sorted(v for v, k in s.verdict.items() if k == "undecided"),
+        path=str(s.out / CRITICAL_FILE), method="fold", uncertainty=u,
+        fold={**est.as_dict(), "points": [
+            {"velocity": t.velocity, "height_limit": t.height_limit, "rate": t.rate,
+             "trend": t.trend} for t in s.decided("lo")]})
+
+
+def _from_rest(scene: Scene, out: Path, res: CriticalSearch, tol: float, extend: float,
+               progress: bool | None) -> dict[str, Any]:
+    """Cold runs: does a lens started from rest stay on at the fold's lower edge? If not,
+    bisect below it (at most FROM_REST_RUNS runs)."""
+    assert res.velocity is not None
+    edge = _round(res.velocity - (res.uncertainty or 0.0))
+    s = _Search(scene, out, extend, 1, None, None, progress, warm_start=False)
+    s.use_dynamics = True
+    lo, hi, v = None, None, edge
+    for _ in range(FROM_REST_RUNS):
+        s.evaluate([v], warm=None)
+        kind = s.verdict[v]
+        if kind == "lo":
+            lo = v
+        elif kind == "hi":
+            hi = v
+        else:
+            break
+        if lo is not None and hi is None:  # stays on at the edge: as far as the fold
+            break
+        if lo is None:
+            v = _round(v * (1 - 4 * tol))
+        else:
+            v = _round((lo + hi) / 2)
+        if (lo is not None and hi is not None and (hi - lo) / hi < tol) or v in s.verdict:
+            break
+    d: dict[str, Any] = {"tested_at_fold_edge": edge, "v_lo": lo, "v_hi": hi,
+                         "runs": [asdict(t) for t in s.trials]}
+    if hi is None and lo is not None:
+        d["result"] = "stays on at the fold's lower edge: the same limit within the fold's " \
+                      "uncertainty"
+        d["velocity"] = None
+    elif lo is not None and hi is not None:
+        d["result"] = "leaves the branch from rest below the fold"
+        d["velocity"] = _round((lo + hi) / 2)
+    else:
+        d["result"] = "not decided in the runs allowed"
+        d["velocity"] = None
+    return d
 
 
 def _partial(s: _Search, tol: float, vc: float | None, lo: float,

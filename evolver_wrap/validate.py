@@ -35,13 +35,10 @@ def theory_row(area: float, v: float) -> dict[str, float]:
             "phi_theory": th.phi}
 
 
-def validate(areas: Sequence[float] = (0.205,), out: Path = Path("runs/validate"),
-             n_velocities: int = 8, fraction: float = 0.9, numerics: Sequence[str] = (),
-             workers: int | None = None, quick: bool = False,
-             base: Scene = DEFAULT_SCENE) -> pd.DataFrame:
-    """Run the grid, write ``validation.csv`` and ``fig2.png`` in ``out``; return the table."""
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+def validation_points(areas: Sequence[float], out: Path, n_velocities: int, fraction: float,
+                      numerics: Sequence[str] = (), quick: bool = False,
+                      base: Scene = DEFAULT_SCENE) -> tuple[list[Point], list[dict[str, float]]]:
+    """The runs of :func:`validate` (points and their area and velocity), not run."""
     overrides = dict(QUICK_NUMERICS) if quick else {}
     overrides.update(dict(parse_override(o) for o in numerics))
     points, meta = [], []
@@ -49,8 +46,19 @@ def validate(areas: Sequence[float] = (0.205,), out: Path = Path("runs/validate"
         for v in velocity_grid(area, n_velocities, fraction):
             scene = base.with_overrides({**overrides, "lens.area": area,
                                          "drive.velocity": float(v)})
-            points.append(Point(scene, out / f"A{area:g}_V{v:g}"))
+            points.append(Point(scene, Path(out) / f"A{area:g}_V{v:g}"))
             meta.append({"area": area, "velocity": float(v)})
+    return points, meta
+
+
+def validate(areas: Sequence[float] = (0.205,), out: Path = Path("runs/validate"),
+             n_velocities: int = 8, fraction: float = 0.9, numerics: Sequence[str] = (),
+             workers: int | None = None, quick: bool = False,
+             base: Scene = DEFAULT_SCENE) -> pd.DataFrame:
+    """Run the grid, write ``validation.csv`` and ``fig2.png`` in ``out``; return the table."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    points, meta = validation_points(areas, out, n_velocities, fraction, numerics, quick, base)
     results = run_points(points, workers=workers, label="validate")
     rows = []
     for m, res in zip(meta, results, strict=True):

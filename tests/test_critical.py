@@ -34,7 +34,7 @@ def dry_search(tmp_path_factory):
     scene = DEFAULT_SCENE.with_overrides({**CHEAP, "numerics.t_max": 5.0, "lens.area": 0.205})
     out = tmp_path_factory.mktemp("critical") / "A0.205"
     res = critical_velocity_search(scene, tol=0.05, out=out, bracket=0.024, workers=2,
-                                   progress=False)
+                                   progress=False, method="bisect")
     return scene, out, res
 
 
@@ -70,7 +70,8 @@ def test_critical_json_records_every_run(dry_search):
 def test_repeated_search_reuses_its_runs(dry_search, capsys):
     scene, out, res = dry_search
     t0 = time.monotonic()
-    rc = main(["critical", "--out", str(out), "--tol", "0.05", "--bracket", "0.024",
+    rc = main(["critical", "--method", "bisect", "--out", str(out), "--tol", "0.05",
+               "--bracket", "0.024",
                "--workers", "2", "--quiet",
                *[a for k, v in {**CHEAP, "numerics.t_max": 5.0}.items()
                  for a in ("--set", f"{k}={v}")]])
@@ -78,7 +79,7 @@ def test_repeated_search_reuses_its_runs(dry_search, capsys):
     printed = json.loads(capsys.readouterr().out)
     assert printed["velocity"] == res.velocity and printed["v_lo"] == res.v_lo
     again = critical_velocity_search(scene, tol=0.05, out=out, bracket=0.024, workers=2,
-                                     warm_start=False, progress=False)
+                                     warm_start=False, progress=False, method="bisect")
     assert all(t.cached for t in again.trials)
     assert (again.v_lo, again.v_hi, again.velocity) == (res.v_lo, res.v_hi, res.velocity)
 
@@ -87,7 +88,8 @@ def test_undecided_runs_are_extended_once_then_reported(tmp_path):
     # t_max far too short to decide anything: every run ends t_max
     scene = DEFAULT_SCENE.with_overrides({**CHEAP, "numerics.t_max": 0.02})
     res = critical_velocity_search(scene, tol=0.05, out=tmp_path, v_lo=2.0, v_hi=3.0,
-                                   max_expansions=0, workers=2, progress=False)
+                                   max_expansions=0, workers=2, progress=False,
+                                   method="bisect")
     assert not res.converged and "no bracket" in res.reason
     assert res.undecided == [2.0, 3.0]
     tries = sorted((t.velocity, t.t_max, t.status, t.extended) for t in res.trials)
@@ -107,7 +109,7 @@ def test_undecided_runs_are_extended_once_then_reported(tmp_path):
 def test_failed_run_stops_the_search_with_its_reason(tmp_path):
     scene = DEFAULT_SCENE.with_overrides({**CHEAP, "numerics.timeout_s": 0.01})
     res = critical_velocity_search(scene, out=tmp_path, v_lo=2.0, v_hi=3.0, workers=2,
-                                   progress=False)
+                                   progress=False, method="bisect")
     assert not res.converged and "failed" in res.reason
     assert res.velocity is None
 
@@ -133,3 +135,57 @@ def test_warm_start_source_is_the_nearest_steady_state_or_the_run_itself():
     assert str(warm_start_source(DEFAULT_SCENE, trials, 4.0)) == "r3.8"  # nearest steady
     assert str(warm_start_source(DEFAULT_SCENE, trials, 4.1)) == "r4.1"  # its own repeat
     assert warm_start_source(DEFAULT_SCENE, trials[:1], 4.5) is None  # too far: cold
+
+
+# ---------------------------------------------------------------- fold search (continuation)
+@pytest.fixture(scope="module")
+def fold_run(tmp_path_factory):
+    """A coarse fold search at the default numerics: A_b 0.205 from V_d 3, tol 0.1."""
+    scene = DEFAULT_SCENE.with_overrides({"lens.area": 0.205, "numerics.t_max": 6.0})
+    out = tmp_path_factory.mktemp("fold") / "A0.205"
+    return scene, out, critical_velocity_search(scene, tol=0.1, out=out, v_start=3.0,
+                                                progress=False)
+
+
+def test_fold_search_brackets_the_theory_without_it(fold_run):
+    _, out, res = fold_run
+    vc = theory.critical_velocity(0.205).velocity
+    assert res.method == "fold" and res.converged, res.reason
+    assert res.v_lo <= vc <= res.v_hi and (res.v_hi - res.v_lo) / res.v_hi < 0.1
+    assert res.velocity == pytest.approx((res.v_lo + res.v_hi) / 2, rel=1e-5)
+    assert res.uncertainty == pytest.approx((res.v_hi - res.v_lo) / 2, rel=1e-5)
+    doc = read_json(out / "critical.json")
+    assert doc["method"] == "fold" and doc["seed"]["source"].startswith("v_start")
+    # the first run starts from rest, every later one from the fastest steady state before it
+    fastest: tuple[float, str] | None = None
+    for r in doc["runs"]:
+        if not r["extended"]:
+            assert r["warm_from"] == (fastest[1] if fastest else None)
+        if r["verdict"] == "lo":
+            assert r["rate"] > 0 and r["height_limit"] > 0
+            if fastest is None or r["velocity"] > fastest[0]:
+                fastest = (r["velocity"], r["run_dir"])
+    # the evidence: the steady points and the estimators that steered the search
+    assert len(doc["result"]["fold"]["points"]) >= 2
+    assert doc["result"]["rel_uncertainty"] == pytest.approx(res.uncertainty / res.velocity)
+
+
+def test_fold_search_refuses_bad_input(tmp_path):
+    with pytest.raises(SceneError, match="v_start"):
+        critical_velocity_search(DEFAULT_SCENE, out=tmp_path, v_start=-1.0)
+    with pytest.raises(SceneError, match="method"):
+        critical_velocity_search(DEFAULT_SCENE, out=tmp_path, method="newton")
+    with pytest.raises(SceneError, match="max_runs"):
+        critical_velocity_search(DEFAULT_SCENE, out=tmp_path, max_runs=1)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("area", [0.074, 0.131, 0.205, 0.295])
+def test_dry_fold_within_half_a_percent_of_the_theory(area, tmp_path):
+    """Issue 15's acceptance: tol 0.01 from V_d = 1 (no theory), default numerics."""
+    scene = DEFAULT_SCENE.with_overrides({"lens.area": area, "numerics.t_max": 6.0})
+    res = critical_velocity_search(scene, tol=0.01, out=tmp_path, progress=False)
+    vc = theory.critical_velocity(area).velocity
+    assert res.converged, res.reason
+    assert abs(res.velocity / vc - 1) < 0.005
+    assert not res.undecided

@@ -1,0 +1,149 @@
+#!/usr/bin/env python3
+"""The dry critical velocity found without the theory: its error against the theory as a
+function of the cost of the search (issue 15).
+
+(i)  Real Evolver fold searches (``evolver-wrap critical``, method ``fold``: continuation
+     along V_d from V_d = 1, default ``fast`` numerics, t_max 6) for the dry lenses, at two
+     or three tolerances (the bracket width reached). Each setting runs in its own directory
+     from an empty cache, so its cost is its own: CPU seconds summed over its Evolver runs,
+     and the number of runs. The error is the reported V_c (bracket midpoint) against the
+     dry-limit theory's fold, and each search's own uncertainty is printed beside it.
+(ii) The fold estimators alone on the theory's exact branch (no Evolver): points at fractions
+     of V_c, the error of each estimator (cubic V(h), sqrt normal form, rate^2 -> 0 with the
+     normal form's rate, quadratic V(h) for comparison). This is the truncation error of the
+     fits that steer the search.
+
+Writes ``critical_cost.csv``, ``critical_cost.md`` and ``critical_cost.png`` to ``--out``.
+
+    python bench/critical_cost.py --workers 2                 # ~15 min on 2 idle cores
+    python bench/critical_cost.py --areas 0.205 --tols 0.04   # one search (~1 min)
+"""
+
+from __future__ import annotations
+
+import argparse
+import shutil
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from evolver_wrap import theory
+from evolver_wrap.critical import fold_search
+from evolver_wrap.fold import fold_from_cubic, fold_from_sqrt
+from evolver_wrap.run import Run
+from evolver_wrap.scene import DEFAULT_SCENE
+
+AREAS = (0.074, 0.131, 0.205, 0.295)
+TOLS = (0.04, 0.02, 0.01)
+
+
+def one_search(area: float, tol: float, root: Path) -> dict:
+    out = root / f"tol{tol:g}" / f"A{area:g}"
+    shutil.rmtree(out, ignore_errors=True)
+    scene = DEFAULT_SCENE.with_overrides({"lens.area": area, "numerics.t_max": 6.0})
+    t0 = time.monotonic()
+    res = fold_search(scene, tol=tol, out=out, progress=False)
+    wall = time.monotonic() - t0
+    cpu = sum(float(Run(Path(t.run_dir)).summary.get("cpu_s") or 0.0) for t in res.trials)
+    vc = theory.critical_velocity(area).velocity
+    return {"area": area, "tol": tol, "velocity": res.velocity,
+            "uncertainty": res.uncertainty, "theory": vc,
+            "rel_error": None if res.velocity is None else res.velocity / vc - 1,
+            "rel_uncertainty": (None if res.uncertainty is None or not res.velocity
+                                else res.uncertainty / res.velocity),
+            "theory_inside": (res.v_lo is not None and res.v_hi is not None
+                              and res.v_lo <= vc <= res.v_hi),
+            "runs": len(res.trials), "cpu_s": cpu, "wall_s": wall,
+            "converged": res.converged, "reason": res.reason}
+
+
+def markdown(df: pd.DataFrame, fmt: str = ".4g") -> str:
+    """A pipe table (no tabulate dependency)."""
+    def cell(x: object) -> str:
+        if isinstance(x, float | np.floating):
+            return "" if not np.isfinite(x) else format(x, fmt)
+        return "" if x is None else str(x)
+
+    lines = ["| " + " | ".join(map(str, df.columns)) + " |",
+             "|" + "---|" * len(df.columns)]
+    lines += ["| " + " | ".join(cell(x) for x in row) + " |" for row in df.itertuples(index=False)]
+    return "\n".join(lines)
+
+
+def estimator_table(areas: tuple[float, ...]) -> pd.DataFrame:
+    rows = []
+    designs = {"0.80-0.95": (0.8, 0.85, 0.9, 0.95), "0.90-0.99": (0.9, 0.95, 0.975, 0.99),
+               "0.95-0.995": (0.95, 0.975, 0.99, 0.995)}
+    for area in areas:
+        vc = theory.critical_velocity(area).velocity
+        for name, fr in designs.items():
+            v = np.array(fr) * vc
+            h = np.array([theory.steady_lens(area, x).height for x in v])
+            quad = np.polyfit(h, v, 2)
+            est = {"cubic": fold_from_cubic(v, h), "sqrt": fold_from_sqrt(v, h),
+                   "quadratic": (quad[2] - quad[1] ** 2 / (4 * quad[0]), None)}
+            row = {"area": area, "points (V/V_c)": name}
+            for k, got in est.items():
+                row[k] = None if got is None else got[0] / vc - 1
+            rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("--areas", type=float, nargs="+", default=list(AREAS))
+    p.add_argument("--tols", type=float, nargs="+", default=list(TOLS))
+    p.add_argument("--workers", type=int, default=2)
+    p.add_argument("--out", default=str(Path(__file__).parent / "results"))
+    p.add_argument("--runs", default="runs/bench-critical", help="scratch run directories")
+    a = p.parse_args(argv)
+    out, root = Path(a.out), Path(a.runs)
+    out.mkdir(parents=True, exist_ok=True)
+    jobs = [(area, tol) for tol in a.tols for area in a.areas]
+    with ProcessPoolExecutor(max_workers=a.workers) as ex:
+        rows = list(ex.map(one_search, *zip(*jobs, strict=True), [root] * len(jobs)))
+    table = pd.DataFrame(rows)
+    table.to_csv(out / "critical_cost.csv", index=False)
+    summary = table.groupby("tol").agg(
+        max_abs_rel_error=("rel_error", lambda s: s.abs().max()),
+        max_rel_uncertainty=("rel_uncertainty", "max"),
+        mean_runs=("runs", "mean"), mean_cpu_s=("cpu_s", "mean"),
+        all_inside=("theory_inside", "all")).reset_index()
+    est = estimator_table(tuple(a.areas))
+    with open(out / "critical_cost.md", "w") as fh:
+        fh.write("## Fold searches (real Evolver, fast numerics, from V_d = 1, no theory)\n\n")
+        fh.write(markdown(table.drop(columns=["reason"])))
+        fh.write("\n\nPer tolerance:\n\n")
+        fh.write(markdown(summary))
+        fh.write("\n\n## Fold estimators on the theory's exact branch (relative error)\n\n")
+        fh.write(markdown(est, "+.2e"))
+        fh.write("\n")
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for i, (area, g) in enumerate(table.groupby("area")):
+        ax.errorbar(g["cpu_s"], 100 * g["rel_error"].abs(), fmt="o-", color=f"C{i}",
+                    label=f"A_b={area:g}")
+        for _, r in g.iterrows():
+            ax.annotate(f"tol {r['tol']:g}", (r["cpu_s"], 100 * abs(r["rel_error"])),
+                        fontsize=7, textcoords="offset points", xytext=(3, 3))
+    ax.axhline(0.5, color="k", ls=":", lw=0.8, label="0.5 %")
+    ax.set_xlabel("CPU seconds of the search (sum over its Evolver runs)")
+    ax.set_ylabel("|V_c / V_c(theory) - 1| (%)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out / "critical_cost.png", dpi=130)
+    print((out / "critical_cost.md").read_text())
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,75 @@
+"""Fold estimators and the relaxation fit, against exact results: the dry-limit theory's own
+steady branch (its fold is known to 1e-6), the saddle-node normal form, exponential tails."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from evolver_wrap import theory
+from evolver_wrap.fold import fold_estimate, fold_from_cubic, fold_from_rates, fold_from_sqrt
+from evolver_wrap.relaxation import relaxation
+
+
+@pytest.mark.parametrize("area", [0.074, 0.295])
+def test_branch_fits_find_the_theory_fold(area):
+    vc = theory.critical_velocity(area).velocity
+    v = np.array([0.9, 0.95, 0.975, 0.99]) * vc
+    h = np.array([theory.steady_lens(area, x).height for x in v])
+    for fit in (fold_from_cubic, fold_from_sqrt):
+        got = fit(v, h)
+        assert got is not None, fit.__name__
+        assert got[0] == pytest.approx(vc, rel=1e-3), fit.__name__
+    # three points cannot: the fits need four
+    assert fold_from_cubic(v[:3], h[:3]) is None and fold_from_sqrt(v[:3], h[:3]) is None
+
+
+def test_rates_of_the_normal_form_vanish_at_the_fold():
+    # x' = mu - x^2, mu = c (V_c - V): stable node at sqrt(mu), rate 2 sqrt(mu)
+    vc, c = 4.0, 3.0
+    v = np.array([3.0, 3.5, 3.9])
+    rate = 2 * np.sqrt(c * (vc - v))
+    assert fold_from_rates(v, rate) == pytest.approx(vc, rel=1e-12)
+    assert fold_from_rates(v[::-1], rate[::-1]) == pytest.approx(vc, rel=1e-12)  # any order
+    assert fold_from_rates(v, 1 / rate) is None  # speeding up: no fold ahead
+
+
+def test_estimate_interval_holds_every_estimate_and_respects_the_bracket():
+    vc = theory.critical_velocity(0.205).velocity
+    v = np.array([0.9, 0.95, 0.975, 0.99]) * vc
+    h = [theory.steady_lens(0.205, x).height for x in v]
+    rate = list(2 * np.sqrt(vc - v))
+    est = fold_estimate(v, h, rate)
+    assert set(est.estimates) == {"cubic", "sqrt", "rate"}
+    assert all(abs(x - est.velocity) <= est.uncertainty + 1e-12 for x in est.estimates.values())
+    assert abs(est.velocity / vc - 1) < 1e-3
+    # a run that left the branch below every estimate: they are rejected, nothing is claimed
+    cut = fold_estimate(v, h, rate, v_hi=v[-1] * 1.0001)
+    assert "outside" in cut.note and cut.velocity is None
+
+
+def _series(fun, t_end: float, dt: float = 1e-3) -> pd.DataFrame:
+    t = np.arange(0, t_end, dt)
+    return pd.DataFrame({"t": t, "height": fun(t)})
+
+
+def test_relaxation_of_an_exponential_tail():
+    ts = _series(lambda t: 0.3 + 0.05 * np.exp(-1.7 * t) + 0.02 * np.exp(-9 * t), 4.0)
+    r = relaxation(ts)
+    assert r.trend == "converging"
+    assert r.rate == pytest.approx(1.7, rel=1e-3)
+    assert r.limit == pytest.approx(0.3, abs=1e-6)
+    assert abs(r.last - 0.3) > 1e3 * abs(r.limit - 0.3)  # the limit says more than the last
+
+
+def test_relaxation_sees_a_run_leaving_the_ghost_of_a_fold():
+    # x' = mu - x^2 with mu < 0 (past the fold): slows down near x = 0, then speeds up
+    mu, x, dt, xs = -0.05, 0.6, 1e-3, []
+    for _ in range(10000):
+        xs.append(x)
+        x += dt * (mu - x * x)
+    ts = pd.DataFrame({"t": np.arange(len(xs)) * dt, "height": xs})
+    assert relaxation(ts).trend == "diverging"
+    # the same run stopped while still slowing down is not called diverging
+    assert relaxation(ts.iloc[:3000]).trend != "diverging"
