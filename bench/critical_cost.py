@@ -9,14 +9,16 @@ function of the cost of the search (issue 15).
      and the number of runs. The error is the reported V_c (bracket midpoint) against the
      dry-limit theory's fold, and each search's own uncertainty is printed beside it.
 (ii) The fold estimators alone on the theory's exact branch (no Evolver): points at fractions
-     of V_c, the error of each estimator (cubic V(h), sqrt normal form, rate^2 -> 0 with the
-     normal form's rate, quadratic V(h) for comparison). This is the truncation error of the
-     fits that steer the search.
+     of V_c, the error of the branch estimators (cubic V(h), sqrt normal form, and a
+     quadratic V(h) for comparison): the truncation error of the fits that steer the search
+     (the theory has no relaxation rates, so the rate estimator is not in this table).
 
 Writes ``critical_cost.csv``, ``critical_cost.md`` and ``critical_cost.png`` to ``--out``.
 
     python bench/critical_cost.py --workers 2                 # ~15 min on 2 idle cores
     python bench/critical_cost.py --areas 0.205 --tols 0.04   # one search (~1 min)
+    python bench/critical_cost.py --keep    # reuse the searches already in --runs (e.g.
+                                            # copies of `reproduce fig8`'s dry ones, tol 0.01)
 """
 
 from __future__ import annotations
@@ -25,7 +27,6 @@ import argparse
 import shutil
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -36,14 +37,16 @@ from evolver_wrap.critical import fold_search
 from evolver_wrap.fold import fold_from_cubic, fold_from_sqrt
 from evolver_wrap.run import Run
 from evolver_wrap.scene import DEFAULT_SCENE
+from evolver_wrap.sweep import local_pool
 
 AREAS = (0.074, 0.131, 0.205, 0.295)
 TOLS = (0.04, 0.02, 0.01)
 
 
-def one_search(area: float, tol: float, root: Path) -> dict:
+def one_search(area: float, tol: float, root: Path, keep: bool = False) -> dict:
     out = root / f"tol{tol:g}" / f"A{area:g}"
-    shutil.rmtree(out, ignore_errors=True)
+    if not keep:
+        shutil.rmtree(out, ignore_errors=True)
     scene = DEFAULT_SCENE.with_overrides({"lens.area": area, "numerics.t_max": 6.0})
     t0 = time.monotonic()
     res = fold_search(scene, tol=tol, out=out, progress=False)
@@ -86,7 +89,7 @@ def estimator_table(areas: tuple[float, ...]) -> pd.DataFrame:
             quad = np.polyfit(h, v, 2)
             est = {"cubic": fold_from_cubic(v, h), "sqrt": fold_from_sqrt(v, h),
                    "quadratic": (quad[2] - quad[1] ** 2 / (4 * quad[0]), None)}
-            row = {"area": area, "points (V/V_c)": name}
+            row = {"area": f"{area:g}", "points (V/V_c)": name}
             for k, got in est.items():
                 row[k] = None if got is None else got[0] / vc - 1
             rows.append(row)
@@ -100,12 +103,16 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--workers", type=int, default=2)
     p.add_argument("--out", default=str(Path(__file__).parent / "results"))
     p.add_argument("--runs", default="runs/bench-critical", help="scratch run directories")
+    p.add_argument("--keep", action="store_true",
+                   help="keep runs already in --runs (a search found there costs what its "
+                        "runs cost when they ran: summary.json cpu_s)")
     a = p.parse_args(argv)
     out, root = Path(a.out), Path(a.runs)
     out.mkdir(parents=True, exist_ok=True)
     jobs = [(area, tol) for tol in a.tols for area in a.areas]
-    with ProcessPoolExecutor(max_workers=a.workers) as ex:
-        rows = list(ex.map(one_search, *zip(*jobs, strict=True), [root] * len(jobs)))
+    with local_pool(a.workers) as ex:  # workers (and their Evolvers) die with the bench
+        rows = list(ex.map(one_search, *zip(*jobs, strict=True), [root] * len(jobs),
+                           [a.keep] * len(jobs)))
     table = pd.DataFrame(rows)
     table.to_csv(out / "critical_cost.csv", index=False)
     summary = table.groupby("tol").agg(

@@ -11,7 +11,7 @@ import math
 import os
 import time
 from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import as_completed
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -26,7 +26,7 @@ from .dump import film_polylines  # noqa: E402
 from .files import write_table  # noqa: E402
 from .run import Run  # noqa: E402
 from .scene import DEFAULT_SCENE, Scene  # noqa: E402
-from .sweep import Point, run_points  # noqa: E402
+from .sweep import Point, local_pool, run_points  # noqa: E402
 
 #: The paper's standard wet case: A_b 0.205, A_PB/A_b 0.01, theta 0.18, V_d 2.
 WET = {"plateau_borders.area_ratio": 0.01, "plateau_borders.contact_angle": 0.18}
@@ -475,7 +475,7 @@ def _pool(jobs: Sequence[Job], workers: int | None, progress: bool | None = Fals
             for j in jobs:
                 finish(j, run_job(j))
         else:
-            with ProcessPoolExecutor(max_workers=workers) as ex:
+            with local_pool(workers) as ex:
                 futures = {ex.submit(run_job, j): j for j in jobs}
                 for fut in as_completed(futures):
                     finish(futures[fut], fut.result())
@@ -524,7 +524,7 @@ def reproduce(names: Sequence[str], out: str | Path = "runs/paper", quick: bool 
                  "cpu_s": round(sum(r["cpu_s"] for r in done.values()), 1),
                  "ready_s": round(pool_s, 1), "draw_s": round(time.monotonic() - t0 - pool_s, 1)})
     out.mkdir(parents=True, exist_ok=True)
-    atomic_write_text(out / TIMING_FILE, pd.DataFrame(rows).to_csv(index=False))
+    write_table(out / TIMING_FILE, pd.DataFrame(rows))
     written.append(out / TIMING_FILE)
     return written
 

@@ -151,6 +151,7 @@ def fold_run(tmp_path_factory):
                                                 progress=False)
 
 
+@pytest.mark.evolver
 def test_fold_search_brackets_the_theory_without_it(fold_run):
     _, out, res = fold_run
     vc = theory.critical_velocity(0.205).velocity
@@ -184,6 +185,7 @@ def test_fold_search_refuses_bad_input(tmp_path):
 
 
 @pytest.mark.slow
+@pytest.mark.evolver
 @pytest.mark.parametrize("area", [0.074, 0.131, 0.205, 0.295])
 def test_dry_fold_within_half_a_percent_of_the_theory(area, tmp_path):
     """Issue 15's acceptance: tol 0.01 from V_d = 1 (no theory), default numerics."""

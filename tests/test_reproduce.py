@@ -44,3 +44,29 @@ def test_fig4_trend_wet_lens_starts_higher(quick_figures):
     first = t[t["t"] == 0].set_index("case")["height"]
     assert first["dry"] < first["A_PB/A_b = 0.005"] < first["A_PB/A_b = 0.01"] \
         < first["A_PB/A_b = 0.02"]
+
+
+@pytest.mark.evolver
+def test_one_pool_records_the_time_of_each_figure(quick_figures):
+    out, files = quick_figures
+    timing = pd.read_csv(out / "timing.csv").set_index("figure")
+    assert out / "timing.csv" in files
+    assert list(timing.index) == ["fig3", "fig4", "fig5", "fig6", "all"]
+    # fig4 shares its dry and 0.01 runs with fig3: only its other two are its own jobs
+    assert timing.loc["fig3", "jobs"] == 2 and timing.loc["fig4", "jobs"] == 2
+    assert timing.loc["all", "jobs"] == 11
+    assert (timing["cpu_s"] > 0).all() and (timing["ready_s"] <= timing.loc["all", "ready_s"]).all()
+
+
+def test_plan_holds_every_run_and_search_once(tmp_path):
+    from evolver_wrap.reproduce import FIGURES, plan
+
+    jobs = plan(list(FIGURES), tmp_path)
+    keys = [j.key for j in jobs]
+    assert len(keys) == len(set(keys))
+    searches = [j for j in jobs if j.kind == "search"]
+    # 16 fold searches (4 sizes x dry + 3 liquid fractions); Fig. 7 takes the 0.01 ones
+    assert len(searches) == 16
+    assert sum(j.figure == "fig7" for j in searches) == 4
+    assert jobs[0].kind == "search"  # longest first
+    assert all(j.search["method"] == "fold" and "theory" not in str(j.search) for j in searches)
