@@ -89,10 +89,12 @@ def cmd_validate(args: argparse.Namespace) -> int:
 
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
-    from .reproduce import reproduce
+    from .reproduce import TIMING_FILE, reproduce
 
     for p in reproduce(args.figures, out=args.out, quick=args.quick, workers=args.workers):
         print(f"wrote {p}")
+        if p.name == TIMING_FILE:  # wall and CPU seconds per figure
+            print(p.read_text().rstrip())
     return 0
 
 

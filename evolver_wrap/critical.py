@@ -405,8 +405,11 @@ def critical_velocity_search(scene: Scene, tol: float = 0.01,
 V_START = 1.0
 #: Velocity factor between runs while nothing predicts the fold yet.
 GROWTH = 1.5
-#: A run goes this fraction of the way from the fastest steady run to the predicted fold.
+#: A run goes this fraction of the way from the fastest steady run to the predicted fold ...
 APPROACH = 0.6
+#: ... but no further than this factor above it (a rate that hardly falls yet, far from the
+#: fold, extrapolates to absurd velocities: the dry A_b 0.074 lens from 1.0 and 1.5 to 64).
+GROWTH_MAX = 4.0
 #: A fold estimate counts only when the fastest steady run is this close to it (relative):
 #: the branch fits extrapolate no further.
 EXTRAPOLATE_MAX = 0.05
@@ -418,9 +421,10 @@ def _next_velocity(lo: float, hi: float | None, est: FoldEstimate, tol: float) -
     """The next velocity of a fold search, steered by the fold estimates.
 
     No upper end yet: APPROACH of the way to the lowest estimate (a run past the fold is the
-    costly one), or GROWTH x lo while nothing predicts it; once lo is within tol / 2 of the
-    estimate, a probe tol / 2 above it, to find the upper end. With both ends: the estimate,
-    kept inside the middle half of the bracket (each run shrinks it by a quarter at least).
+    costly one; at most GROWTH_MAX x lo), or GROWTH x lo while nothing predicts it; once lo
+    is within tol / 2 of the estimate, a probe tol / 2 above it, to find the upper end. With
+    both ends: the estimate, kept inside the middle half of the bracket (each run shrinks it
+    by a quarter at least).
     """
     target = min([x for x in est.estimates.values() if x > lo and (hi is None or x < hi)],
                  default=None)
@@ -430,7 +434,7 @@ def _next_velocity(lo: float, hi: float | None, est: FoldEstimate, tol: float) -
         elif target - lo <= tol / 2 * target:
             nxt = target * (1 + tol / 2)
         else:
-            nxt = lo + APPROACH * (target - lo)
+            nxt = min(lo + APPROACH * (target - lo), GROWTH_MAX * lo)
     else:
         t = (lo + hi) / 2 if target is None else target
         nxt = min(max(t, lo + 0.25 * (hi - lo)), lo + 0.75 * (hi - lo))
