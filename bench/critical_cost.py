@@ -17,6 +17,7 @@ Writes ``critical_cost.csv``, ``critical_cost.md`` and ``critical_cost.png`` to 
 
     python bench/critical_cost.py --workers 2                 # ~15 min on 2 idle cores
     python bench/critical_cost.py --areas 0.205 --tols 0.04   # one search (~1 min)
+    python bench/critical_cost.py --from-searches runs/paper/fig8/runs   # no new runs
     python bench/critical_cost.py --keep    # reuse the searches already in --runs (e.g.
                                             # copies of `reproduce fig8`'s dry ones, tol 0.01)
 """
@@ -64,6 +65,41 @@ def one_search(area: float, tol: float, root: Path, keep: bool = False) -> dict:
             "converged": res.converged, "reason": res.reason}
 
 
+def replay(search_dir: Path, area: float, tols: list[float]) -> list[dict]:
+    """What a finished search knew after each of its runs: the bracket (fastest velocity
+    judged on the branch, slowest above it that left), the midpoint and the CPU spent so far;
+    for each tol, the first run after which the bracket is narrower than it. (A search run
+    with that tol would place its probe at tol / 2 above the estimate instead, so this is the
+    cost of a search that happens to follow the same path.)"""
+    import json
+
+    doc = json.loads((search_dir / "critical.json").read_text())
+    vc = theory.critical_velocity(area).velocity
+    lo = hi = None
+    cpu = 0.0
+    path = []
+    for r in doc["runs"]:
+        cpu += float(Run(Path(r["run_dir"])).summary.get("cpu_s") or 0.0)
+        if r["verdict"] == "lo":
+            lo = r["velocity"] if lo is None else max(lo, r["velocity"])
+        elif r["verdict"] == "hi":
+            hi = r["velocity"] if hi is None else min(hi, r["velocity"])
+        path.append((lo, hi, cpu))
+    rows = []
+    for tol in tols:
+        for k, (lo_, hi_, c) in enumerate(path):
+            if lo_ is not None and hi_ is not None and hi_ > lo_ and (hi_ - lo_) / hi_ < tol:
+                v = (lo_ + hi_) / 2
+                rows.append({"area": area, "tol": tol, "velocity": v,
+                             "uncertainty": (hi_ - lo_) / 2, "theory": vc,
+                             "rel_error": v / vc - 1, "rel_uncertainty": (hi_ - lo_) / 2 / v,
+                             "theory_inside": lo_ <= vc <= hi_, "runs": k + 1, "cpu_s": c,
+                             "wall_s": None, "converged": True,
+                             "reason": f"replay of {search_dir}"})
+                break
+    return rows
+
+
 def markdown(df: pd.DataFrame, fmt: str = ".4g") -> str:
     """A pipe table (no tabulate dependency)."""
     def cell(x: object) -> str:
@@ -103,6 +139,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--workers", type=int, default=2)
     p.add_argument("--out", default=str(Path(__file__).parent / "results"))
     p.add_argument("--runs", default="runs/bench-critical", help="scratch run directories")
+    p.add_argument("--from-searches", metavar="DIR",
+                   help="no new runs: replay the finished dry searches DIR/ratio0_A<area> "
+                        "(e.g. reproduce's OUT/fig8/runs) at each --tols")
     p.add_argument("--keep", action="store_true",
                    help="keep runs already in --runs (a search found there costs what its "
                         "runs cost when they ran: summary.json cpu_s)")
@@ -110,9 +149,14 @@ def main(argv: list[str] | None = None) -> int:
     out, root = Path(a.out), Path(a.runs)
     out.mkdir(parents=True, exist_ok=True)
     jobs = [(area, tol) for tol in a.tols for area in a.areas]
-    with local_pool(a.workers) as ex:  # workers (and their Evolvers) die with the bench
-        rows = list(ex.map(one_search, *zip(*jobs, strict=True), [root] * len(jobs),
-                           [a.keep] * len(jobs)))
+    if a.from_searches:
+        found = {area: Path(a.from_searches) / f"ratio0_A{area:g}" for area in a.areas}
+        rows = [r for area, d in found.items() if (d / "critical.json").exists()
+                for r in replay(d, area, a.tols)]
+    else:
+        with local_pool(a.workers) as ex:  # workers (and their Evolvers) die with the bench
+            rows = list(ex.map(one_search, *zip(*jobs, strict=True), [root] * len(jobs),
+                               [a.keep] * len(jobs)))
     table = pd.DataFrame(rows)
     table.to_csv(out / "critical_cost.csv", index=False)
     summary = table.groupby("tol").agg(
