@@ -145,6 +145,8 @@ class Config:
             "numerics.steady_window": self.steady_window,
             "numerics.area_feedback": self.area_feedback,
             "numerics.report_interval": max(1e-3, self.dt),
+            # the knobs studied here are the paper's scheme's: its corner rule (end segments)
+            "numerics.corner_rule": "paper",
         }
         if self.wet:
             ov["plateau_borders.area_ratio"] = WET["area_ratio"]

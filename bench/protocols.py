@@ -10,8 +10,8 @@ Protocols: the presets ``paper``, ``fast``, ``fine``, and ``fast_x`` (fast with
 tolerance, report the extrapolated limit).
 
 (i)   one steady state: dry A_b 0.205 / 0.131 at V_d 1 and 3 (error against the dry-limit
-      theory), and the wet lens A_b 0.205, A_PB/A_b 0.01, theta 0.18, V_d 2 (error against a
-      long run of the ``fine`` protocol, steady rule off, mean over its last 0.8);
+      theory), and the wet lens A_b 0.205, A_PB/A_b 0.01, theta 0.18, V_d 2 (error against the
+      converged wet reference, evolver_wrap/data/wet_reference.json: bench/wet_reference.py);
 (ii)  a V_d sweep of one lens (A_b 0.205, V_d 1.0-3.5 step 0.5): total CPU and the largest
       error over the sweep;
 (iii) the wrapper's own cost: wall seconds of ``run()`` (render, launch, stream, parse,
@@ -45,6 +45,7 @@ import pandas as pd
 
 from evolver_wrap import theory
 from evolver_wrap.files import atomic_write_text
+from evolver_wrap.reference import wet_reference
 from evolver_wrap.run import run
 from evolver_wrap.scene import DEFAULT_SCENE, Scene
 
@@ -99,10 +100,6 @@ def plan(quick: bool, repeat: int) -> list[Job]:
             for rep in range(reps):
                 o = {**PROTOCOLS[protocol], **over, **extra}
                 jobs.append(Job(case, protocol, tuple(o.items()), rep))
-        if case.startswith("wet") and not quick:
-            o = {"numerics.preset": "fine", **over, "numerics.steady_tol": 1e-12,
-                 "numerics.t_max": 2.4}
-            jobs.append(Job(case, "reference", tuple(o.items())))
     # case by case, so that each paper run shares the machine with the other protocols' runs
     # of the same case (the ratios see the same load)
     return jobs
@@ -141,10 +138,8 @@ def add_errors(table: pd.DataFrame) -> pd.DataFrame:
             th = theory.steady_lens(area, velocity)
             ref = {q: getattr(th, q) for q in QUANTITIES}
         else:
-            r = table[(table["case"] == row["case"]) & (table["protocol"] == "reference")]
-            if r.empty:
-                continue
-            ref = {q: r.iloc[0][q] for q in QUANTITIES}
+            # the converged wet reference (bench/wet_reference.py: three meshes, Richardson)
+            ref = {q: wet_reference()[q].value for q in QUANTITIES}
         for q in QUANTITIES:
             table.loc[i, f"ref_{q}"] = ref[q]
             table.loc[i, f"err_{q}"] = row[q] / ref[q] - 1

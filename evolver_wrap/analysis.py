@@ -111,8 +111,38 @@ def _plain(v: Any) -> Any:
     return v
 
 
-def corner_angles(dump: Any, contact_angle: float | None = None) -> pd.DataFrame:
-    """The angle at every corner of a dump against its rule, from the end segments.
+def _end_shift(v: pd.DataFrame, chain: list[int]) -> float:
+    """How far a curve's tangent at its end ``chain[0]`` turns back from the end segment
+    chain[0]->chain[1] (radians, counter-clockwise positive): kappa l1 / 2 with kappa from the
+    turning at chain[2] (as the ``extrapolated`` corner rule, end_tangent.cmd); 0 for a curve
+    of fewer than three segments."""
+    if len(chain) < 4:
+        return 0.0
+    xy = v.loc[chain[:4], ["x", "y"]].to_numpy(float)
+    a, b, c = xy[1] - xy[0], xy[2] - xy[1], xy[3] - xy[2]
+    turn = math.atan2(b[0] * c[1] - b[1] * c[0], b @ c)
+    return turn / (np.linalg.norm(b) + np.linalg.norm(c)) * float(np.linalg.norm(a))
+
+
+def _chain_from(v: pd.DataFrame, films: pd.DataFrame, start: int, first: int) -> list[int]:
+    """Up to four vertices of a film from its end ``start`` through ``first``, stopping at
+    the next corner."""
+    chain = [start, first]
+    while len(chain) < 4 and v.loc[chain[-1], "vkind"] == 0:
+        at = films[((films["v1"] == chain[-1]) | (films["v2"] == chain[-1]))]
+        nxt = [int(o) for o in np.where(at["v1"] == chain[-1], at["v2"], at["v1"])
+               if int(o) != chain[-2]]
+        if not nxt:
+            break
+        chain.append(nxt[0])
+    return chain
+
+
+def corner_angles(dump: Any, contact_angle: float | None = None,
+                  corner_rule: str = "paper") -> pd.DataFrame:
+    """The angle at every corner of a dump against its rule, from the end segments
+    (``corner_rule = "paper"``) or from the end tangents (``"extrapolated"``: each end
+    segment turned back by kappa l / 2 as the rule does).
 
     Rows: ``vertex``, ``kind`` (junction, apex or wall), ``angle`` and ``target`` in
     radians, ``error``. A dry junction: the smallest of its three angles (target 2 pi/3). A
@@ -130,7 +160,12 @@ def corner_angles(dump: Any, contact_angle: float | None = None) -> pd.DataFrame
         for _, ed in at.iterrows():
             other = ed["v2"] if ed["v1"] == vid else ed["v1"]
             d = v.loc[other, ["x", "y"]].to_numpy(float) - p
-            dirs.append(d / np.linalg.norm(d))
+            d = d / np.linalg.norm(d)
+            if corner_rule == "extrapolated":
+                sh = -_end_shift(v, _chain_from(v, films, int(vid), int(other)))
+                d = np.array([d[0] * math.cos(sh) - d[1] * math.sin(sh),
+                              d[0] * math.sin(sh) + d[1] * math.cos(sh)])
+            dirs.append(d)
             tens.append(float(ed["tension"]))
         if kind == 2:
             d = dirs[0]

@@ -15,7 +15,7 @@ from pathlib import Path
 import jinja2
 
 from .geometry import APEX, DRIVING, JUNCTION, LENS, Mesh, dry_lens_mesh, wet_lens_mesh
-from .scene import Scene
+from .scene import Scene, border_segment_scale
 from .version import __version__
 
 #: The template folders, found through the package (package data: the top-level templates/
@@ -148,6 +148,7 @@ def render(scene: Scene) -> Rendered:
         "vertex_work_reals": (DYNAMIC_VERTEX_REALS + (IMPLICIT_VERTEX_REALS if implicit else [])
                               if scene.dynamic else []),
         "extrapolated": scene.numerics.corner_rule == "extrapolated",
+        "border_scale": border_segment_scale(scene),
         "implicit": implicit,
         "implicit_max_points": IMPLICIT_MAX_POINTS,
     }

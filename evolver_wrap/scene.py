@@ -41,6 +41,7 @@ PRECISIONS = ("d", "ld", "q")
 CORNER_RULES = ("paper", "extrapolated")
 METHODS = ("explicit", "implicit")
 STEADY_RULES = ("window", "extrapolated")
+BORDER_MESHES = ("fixed", "radius")
 #: Largest step of the implicit method: a point moves at most this fraction of the shortest
 #: segment per step (dt * max(V_d, 1) <= IMPLICIT_MOTION_COEFF * segment_min). With the fast
 #: preset that is V_d <= 8; measured at 0.58 (A_b 0.074 at 0.95 V_c = 5.8): steady, the
@@ -54,15 +55,19 @@ DEFAULT_PRESET = "fast"
 PRESETS: dict[str, dict[str, Any]] = {
     # the paper's: explicit Euler, dt 1e-5, uniform segments 0.005-0.015
     "paper": {"method": "explicit", "dt": 1e-5, "segment_min": 0.005, "segment_max": 0.015,
-              "end_segment_max": 0.0, "interior_segment_min": 0.0, "implicit_theta": 0.5},
+              "end_segment_max": 0.0, "interior_segment_min": 0.0, "implicit_theta": 0.5,
+              "corner_rule": "paper"},
     # Crank-Nicolson curvature at 40x the paper's step on a graded mesh (segments 0.004-0.008
     # at corners and walls, 0.006-0.012 between): the paper's accuracy or better at ~1/20 of
     # its CPU (bench/protocols.py)
+    # corners from the end tangents (second order, see corner_rule)
     "fast": {"method": "implicit", "dt": 4e-4, "segment_min": 0.004, "segment_max": 0.012,
-             "end_segment_max": 0.008, "interior_segment_min": 0.006, "implicit_theta": 0.5},
+             "end_segment_max": 0.008, "interior_segment_min": 0.006, "implicit_theta": 0.5,
+             "corner_rule": "extrapolated"},
     # the fast mesh halved and dt quartered: about half the spatial error
     "fine": {"method": "implicit", "dt": 1e-4, "segment_min": 0.002, "segment_max": 0.006,
-             "end_segment_max": 0.004, "interior_segment_min": 0.003, "implicit_theta": 0.5},
+             "end_segment_max": 0.004, "interior_segment_min": 0.003, "implicit_theta": 0.5,
+             "corner_rule": "extrapolated"},
 }
 
 #: Explicit stability limit of the film step: dt <= STABILITY_COEFF * segment_min**2
@@ -128,8 +133,13 @@ class Numerics:
     junction_iterations: int = 6  #: Newton iterations for the Fermat point per step
     #: "paper": corners from the end segments (the paper's rule, first order in the segment
     #: length); "extrapolated": from the end tangents, each end segment's direction turned
-    #: back by half a segment of the curve's turning (second order)
-    corner_rule: str = "paper"
+    #: back by kappa l / 2, kappa from the turning at the film's second point (second order)
+    corner_rule: str = "extrapolated"
+    #: "fixed": the same segment limits everywhere; "radius": on and at a Plateau border
+    #: smaller than the standard case's (A_PB/A_b 0.01 of A_b 0.205), every limit is scaled by
+    #: r / r_standard, so a small border has as many segments as a large one (dt must then
+    #: respect the scaled segment_min)
+    border_mesh: str = "fixed"
     #: "explicit": explicit Euler step (the paper's; dt below the stability limit);
     #: "implicit": curvature semi-implicit along each film (stable far beyond it)
     method: str = "implicit"
@@ -309,7 +319,7 @@ class Scene:
                        r < 0.8 * static_height(a) / math.sqrt(3.0),
                        f"small enough that the wall borders (radius {r:.3g}) fit under the "
                        f"lens of area {a:g}")
-                seg_ok = n_seg_ok(r, self.numerics.segment_max)
+                seg_ok = n_seg_ok(r, self.numerics.segment_max * border_segment_scale(self))
                 _check("numerics.segment_max", self.numerics.segment_max, seg_ok,
                        f"<= {r * math.pi / 6:.3g} so that every Plateau-border interface has "
                        f"at least 2 segments (border radius {r:.3g})")
@@ -328,15 +338,25 @@ class Scene:
         _choice("numerics.precision", n.precision, PRECISIONS)
         _choice("numerics.method", n.method, METHODS)
         _choice("numerics.steady_rule", n.steady_rule, STEADY_RULES)
+        _choice("numerics.border_mesh", n.border_mesh, BORDER_MESHES)
         _check("numerics.implicit_theta", n.implicit_theta, 0.5 <= n.implicit_theta <= 1,
                "in [0.5, 1] (0.5 Crank-Nicolson, 1 backward Euler)")
         if n.method == "implicit" and self.drive is not None:
-            top = max_implicit_dt(n.segment_min, self.drive.velocity)
+            scale = border_segment_scale(self)
+            top = max_implicit_dt(n.segment_min * scale, self.drive.velocity)
+            where = "" if scale == 1 else f" (segment_min * {scale:.3g} at the small borders)"
             _check("numerics.dt", n.dt, n.dt <= top,
-                   f"<= {IMPLICIT_MOTION_COEFF:g} * segment_min / max(V_d, 1) = {top:.3g} for "
-                   f"the implicit method (a point moves at most {IMPLICIT_MOTION_COEFF:g} of a "
-                   f"segment per step)")
-        limit = STABILITY_COEFF * n.segment_min**2
+                   f"<= {IMPLICIT_MOTION_COEFF:g} * segment_min / max(V_d, 1) = {top:.3g}{where} "
+                   f"for the implicit method (a point moves at most {IMPLICIT_MOTION_COEFF:g} of "
+                   f"a segment per step)")
+        if n.method == "implicit" and self.drive is not None and border_segment_scale(self) < 1:
+            smin = n.segment_min * border_segment_scale(self)
+            top = BORDER_MESH_DT_COEFF * smin**2
+            _check("numerics.dt", n.dt, n.dt <= top,
+                   f"<= {BORDER_MESH_DT_COEFF:g} * (segment_min at the borders = {smin:.3g})^2 "
+                   f"= {top:.3g} with numerics.border_mesh = 'radius' (Crank-Nicolson barely "
+                   f"damps the short waves of a mesh this fine at a larger step)")
+        limit = STABILITY_COEFF * (n.segment_min * border_segment_scale(self))**2
         _check("numerics.dt", n.dt, n.method != "explicit" or n.dt <= limit,
                f"<= the explicit stability limit {STABILITY_COEFF:g} * segment_min^2 = "
                f"{limit:.3g} (a larger step makes the mesh zig-zag; numerics.method = "
@@ -366,6 +386,28 @@ class Scene:
 def n_seg_ok(radius: float, segment_max: float) -> bool:
     """A border side (about a sixth of a circle of the border radius) gets >= 2 segments."""
     return segment_max <= radius * math.pi / 6.0
+
+
+#: With border_mesh = "radius" the implicit step needs dt <= BORDER_MESH_DT_COEFF * s^2 (s the
+#: shortest segment at the borders): A_PB/A_b 0.001, s = 0.00126, failed with mesh_oscillation
+#: at t = 0.01 with dt/s^2 = 250 and ran (to t = 0.3) at 63; the presets themselves keep ~25.
+BORDER_MESH_DT_COEFF = 64.0
+
+#: Border radius of the standard wet case (A_PB/A_b 0.01, A_b 0.205): the numerics presets'
+#: segment lengths are for borders this size or larger; smaller borders get segments
+#: scaled by r / BORDER_RADIUS_STANDARD on and at the border (border_segment_scale).
+BORDER_RADIUS_STANDARD = border_radius(0.01, 0.205)
+
+
+def border_segment_scale(scene: Scene) -> float:
+    """Factor on every segment limit on and at a Plateau border: with ``numerics.border_mesh
+    = "radius"``, r / r_standard for borders smaller than the standard case's (so that a small
+    border is resolved like a large one); else 1 (and 1 for a dry scene)."""
+    if not scene.wet or scene.numerics.border_mesh != "radius":
+        return 1.0
+    pb = scene.plateau_borders
+    assert pb is not None
+    return min(1.0, border_radius(pb.area_ratio, scene.lens.area) / BORDER_RADIUS_STANDARD)
 
 
 def max_implicit_dt(segment_min: float, velocity: float) -> float:

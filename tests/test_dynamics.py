@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from evolver_wrap import theory
+from evolver_wrap.analysis import corner_angles
 from evolver_wrap.dump import film_polylines
 
 
@@ -38,6 +39,12 @@ def test_steady_state_matches_dry_limit_theory(steady_run):
     assert abs(s["height"] / th.height - 1) < 5e-3
     assert abs(s["drive_pressure"] / th.drive_pressure - 1) < 5e-3
     assert abs(s["phi"] / th.phi - 1) < 2e-2
+    if steady_run.scene.numerics.preset == "fast":
+        # the default: second order at the corners, no first-order time error in the steady
+        # state (measured: h +0.03 %, P_d +0.007 %, phi -0.02 %)
+        assert abs(s["height"] / th.height - 1) < 1e-3
+        assert abs(s["drive_pressure"] / th.drive_pressure - 1) < 1e-3
+        assert abs(s["phi"] / th.phi - 1) < 3e-3
 
 
 def test_junction_keeps_120_degrees_while_driven(steady_run):
@@ -48,6 +55,18 @@ def test_junction_keeps_120_degrees_while_driven(steady_run):
     for a, b in [(t_span, t_down), (t_down, t_up), (t_up, t_span)]:
         cosang = a @ b / np.linalg.norm(a) / np.linalg.norm(b)
         assert abs(math.degrees(math.acos(cosang)) - 120.0) < 1.0
+
+
+def test_corner_rules_hold_exactly_on_what_they_constrain(steady_run):
+    """The paper's rule puts the end segments at 120 and 90 degrees; the extrapolated rule
+    (the default) puts the end tangents there: segments turned back by kappa l / 2."""
+    rule = steady_run.scene.numerics.corner_rule
+    ang = corner_angles(steady_run.geometry(), corner_rule=rule)
+    assert len(ang) == 4
+    assert ang["error"].abs().max() < 1e-9, ang
+    if rule == "extrapolated":  # the end segments themselves are off by O(kappa l)
+        seg = corner_angles(steady_run.geometry(), corner_rule="paper")
+        assert seg["error"].abs().max() > 1e-3
 
 
 def test_segments_stay_in_range(steady_run):

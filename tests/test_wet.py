@@ -15,9 +15,10 @@ import pytest
 from evolver_wrap.analysis import corner_angles
 from evolver_wrap.dump import parse_dump
 from evolver_wrap.geometry import BULK_BORDER_COEFF, WALL_BORDER_COEFF
+from evolver_wrap.reference import WET_STANDARD, wet_reference
 from evolver_wrap.render import render
 from evolver_wrap.run import run
-from evolver_wrap.scene import DEFAULT_SCENE, Scene
+from evolver_wrap.scene import DEFAULT_SCENE, Scene, SceneError
 
 COARSE = {"numerics.preset": "paper", "numerics.segment_min": 0.01, "numerics.segment_max": 0.03,
           "numerics.dt": 2e-5}
@@ -96,8 +97,9 @@ def test_corner_angles_follow_their_rules_throughout(wet_run):
     theta = 0.18
     dumps = [p for t, p in wet_run.dumps() if t > 0]  # t=0 is the minimiser's shape
     assert len(dumps) >= 5
+    rule = wet_run.scene.numerics.corner_rule  # paper: end segments; extrapolated: tangents
     for p in dumps:
-        ang = corner_angles(parse_dump(p), contact_angle=theta)
+        ang = corner_angles(parse_dump(p), contact_angle=theta, corner_rule=rule)
         assert len(ang) == 12  # 3 bulk corners, 3 apexes, 6 wall corners
         assert ang["error"].abs().max() < 0.01, ang
 
@@ -121,3 +123,42 @@ def test_fast_wet_lens_detaches_when_the_leading_film_vanishes(tmp_path):
     assert s["status"] == "detached", s
     assert 0.1 < s["t_end"] < 2.0
     assert abs(s["lens_area_drift"]) < 1e-3 and s["border_area_drift"] < 1e-3
+
+
+def test_default_wet_lens_matches_the_converged_reference(tmp_path):
+    """The standard wet case with the default numerics and stop rule against the stored
+    converged reference (evolver_wrap/data/wet_reference.json, bench/wet_reference.py: the
+    default numerics scaled on three meshes, Richardson-extrapolated): h and P_d within
+    0.2 %, phi within 0.5 %; each tolerance is well above the reference's own error."""
+    ref = wet_reference()
+    s = run(DEFAULT_SCENE.with_overrides(WET_STANDARD), tmp_path / "r", progress=False).summary
+    assert s["status"] == "steady"
+    for q, tol in (("height", 2e-3), ("drive_pressure", 2e-3), ("phi", 5e-3)):
+        assert ref[q].error / abs(ref[q].value) < tol / 4, (q, ref[q])
+        assert abs(s[q] / ref[q].value - 1) < tol, (q, s[q], ref[q])
+
+
+def test_radius_border_mesh_resolves_a_small_border_like_a_large_one(tmp_path):
+    """numerics.border_mesh = "radius": on and at a border smaller than the standard case's
+    every segment limit is scaled by r / r_standard, so a border interface has about as many
+    segments at A_PB/A_b 0.001 as at 0.01 (with the fixed mesh: about a third)."""
+
+    def segments_per_interface(ratio: float, mesh: str) -> float:
+        scene = Scene(drive=None).with_overrides({"plateau_borders.area_ratio": ratio,
+                                                  "numerics.border_mesh": mesh})
+        r = run(scene, tmp_path / f"{ratio}_{mesh}", progress=False)
+        e = r.geometry().edges
+        iface = e[(e["film"] > 0) & ((e["tension"] - 1.0).abs() > 1e-9)]
+        return float(iface.groupby("film").size().median())
+
+    standard = segments_per_interface(0.01, "fixed")
+    assert segments_per_interface(0.001, "fixed") < 0.5 * standard
+    assert segments_per_interface(0.001, "radius") > 0.7 * standard
+
+
+def test_radius_border_mesh_asks_for_a_step_that_suits_its_segments():
+    with pytest.raises(SceneError, match=r"numerics\.dt.*border_mesh"):
+        DEFAULT_SCENE.with_overrides({**WET, "plateau_borders.area_ratio": 0.001,
+                                      "numerics.border_mesh": "radius"})
+    DEFAULT_SCENE.with_overrides({**WET, "plateau_borders.area_ratio": 0.001,
+                                  "numerics.border_mesh": "radius", "numerics.dt": 1e-4})
