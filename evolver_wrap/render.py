@@ -18,7 +18,7 @@ import jinja2
 
 from .builders import build
 from .geometry import APEX, JUNCTION, Mesh
-from .scene import Scene
+from .scene import Scene, border_segment_scale
 from .topology import Topology
 from .version import __version__
 
@@ -147,6 +147,7 @@ def render(scene: Scene) -> Rendered:
         "vertex_work_reals": (DYNAMIC_VERTEX_REALS + (IMPLICIT_VERTEX_REALS if implicit else [])
                               if scene.dynamic else []),
         "extrapolated": scene.numerics.corner_rule == "extrapolated",
+        "border_scale": border_segment_scale(scene),
         "implicit": implicit,
         "implicit_max_points": IMPLICIT_MAX_POINTS,
     }
