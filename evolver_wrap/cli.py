@@ -44,6 +44,16 @@ def cmd_plot(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_animate(args: argparse.Namespace) -> int:
+    from .animate import animate
+
+    path = animate(Run(Path(args.run_dir)), Path(args.out) if args.out else None,
+                   color_by=args.color_by, fps=args.fps, progress=not args.quiet,
+                   max_frames=args.max_frames)
+    print(f"wrote {path}")
+    return 0
+
+
 def cmd_resume(args: argparse.Namespace) -> int:
     from .run import resume
 
@@ -130,6 +140,16 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("--times", type=float, nargs="+", help="times of the shapes to draw "
                     "(nearest dumps; default initial and final)")
     pl.set_defaults(func=cmd_plot)
+
+    an = sub.add_parser("animate", help="an animation (GIF, or MP4 with ffmpeg) of a run's "
+                                         "films from its dumps")
+    an.add_argument("run_dir")
+    an.add_argument("--out", help="file to write (.gif or .mp4; default RUN_DIR/animation.gif)")
+    an.add_argument("--color-by", choices=["pressure", "n_sides"], default="pressure")
+    an.add_argument("--fps", type=float, default=10.0, help="frames per second")
+    an.add_argument("--max-frames", type=int, default=None, help="at most this many dumps")
+    an.add_argument("--quiet", action="store_true", help="no progress bar")
+    an.set_defaults(func=cmd_animate)
 
     rs = sub.add_parser("resume", help="continue a killed, timed-out or interrupted run "
                                        "from its last dump")

@@ -1,0 +1,198 @@
+"""An animation of a run: the films of every dump, bubbles filled by pressure or by their
+number of sides, written as a GIF (matplotlib's Pillow writer) or an MP4 (ffmpeg).
+
+Each frame is drawn from the dump alone (the facet loop of every body, the edges with
+``film > 0``), so frames after a topology change (a T1) are drawn as they are: nothing
+relies on the film ids or the corners of the initial mesh. The pressure of a bubble is the
+viscous-froth pressure of ``bubbles.csv`` at the report nearest the dump's time; its
+number of sides is counted in the dump (the films of its loop, each ending at a corner).
+The colour scale is the same for every frame.
+"""
+
+from __future__ import annotations
+
+import shutil
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+from matplotlib.animation import FFMpegWriter, PillowWriter  # noqa: E402
+from matplotlib.collections import LineCollection, PolyCollection  # noqa: E402
+
+from .dump import Dump, parse_dump  # noqa: E402
+from .run import Run, RunDirectoryError  # noqa: E402
+
+COLOR_BY = ("pressure", "n_sides")
+FORMATS = ("gif", "mp4")
+
+
+@dataclass
+class Frame:
+    """What one frame shows: the time, each body's outline, the film segments and each
+    body's value (pressure or sides; only bubbles, not the driving bubble or borders)."""
+
+    t: float
+    outlines: dict[int, np.ndarray]
+    films: np.ndarray  # (n_edges, 2, 2) segment end points
+    n_sides: dict[int, int]
+
+
+def body_loops(dump: Dump) -> dict[int, list[int]]:
+    """Each body's boundary as a signed edge loop (its facets' edges, in order)."""
+    f = dump.facets
+    out = {}
+    for bid, body in dump.bodies.iterrows():
+        loop: list[int] = []
+        for fid in body["facets"]:
+            edges = list(f.loc[abs(fid), "edges"])
+            loop += edges if fid > 0 else [-x for x in reversed(edges)]
+        out[int(bid)] = loop
+    return out
+
+
+def frame_of(dump: Dump, t: float) -> Frame:
+    """The outlines, film segments and side counts of one dump."""
+    v, e = dump.vertices, dump.edges
+    xy = {int(i): (float(x), float(y)) for i, x, y in zip(v.index, v["x"], v["y"], strict=True)}
+    corner = {int(i) for i, k in zip(v.index, v["vkind"], strict=True) if k != 0}
+    ends = {int(i): (int(a), int(b)) for i, a, b in zip(e.index, e["v1"], e["v2"], strict=True)}
+    film = {int(i): int(f) for i, f in zip(e.index, e["film"].fillna(0), strict=True)}
+    outlines, sides = {}, {}
+    for bid, loop in body_loops(dump).items():
+        heads = [ends[abs(ed)][0] if ed > 0 else ends[abs(ed)][1] for ed in loop]
+        outlines[bid] = np.array([xy[h] for h in heads])
+        # a side is a film of the loop: count the film edges ending at a corner
+        sides[bid] = sum(1 for ed in loop if film[abs(ed)] > 0
+                         and (ends[abs(ed)][1] if ed > 0 else ends[abs(ed)][0]) in corner)
+    segs = np.array([[xy[a], xy[b]] for i, (a, b) in ends.items() if film[i] > 0])
+    return Frame(t, outlines, segs.reshape(-1, 2, 2), sides)
+
+
+def _pressures(bubbles: pd.DataFrame, number_of: dict[int, int], t: float) -> dict[int, float]:
+    """Body id -> the bubble's pressure at the report nearest ``t`` (empty without data)."""
+    if bubbles.empty:
+        return {}
+    times = bubbles["t"].unique()
+    at = bubbles[bubbles["t"] == times[np.argmin(abs(times - t))]].set_index("bubble")
+    return {rid: float(at.loc[k, "pressure"]) for rid, k in number_of.items() if k in at.index}
+
+
+def animate(run: Run, path: Path | None = None, *, color_by: str = "pressure",
+            fps: float = 10.0, dpi: int = 100, progress: bool = True,
+            max_frames: int | None = None) -> Path:
+    """Write the animation of ``run``'s dumps to ``path`` (default ``animation.gif`` in the
+    run directory; an ``.mp4`` name needs ffmpeg). Returns the path written.
+
+    ``max_frames`` keeps that many dumps evenly spread over the run (first and last kept).
+    """
+    if color_by not in COLOR_BY:
+        raise ValueError(f"color_by = {color_by!r}: allowed {', '.join(COLOR_BY)}")
+    if not (0 < fps <= 100):
+        raise ValueError(f"fps = {fps!r}: allowed in (0, 100]")
+    if max_frames is not None and max_frames < 1:
+        raise ValueError(f"max_frames = {max_frames!r}: allowed >= 1")
+    if not (run.path / "manifest.json").exists():
+        raise RunDirectoryError(f"{run.path} is not a run directory (no manifest.json)")
+    path = Path(path) if path else run.path / "animation.gif"
+    fmt = path.suffix.lower().lstrip(".")
+    if fmt not in FORMATS:
+        raise ValueError(f"animation file {path.name!r}: allowed suffixes .gif, .mp4")
+    if fmt == "mp4" and shutil.which("ffmpeg") is None:
+        raise ValueError(f"animation file {path.name!r}: MP4 needs ffmpeg, which is not "
+                         "installed (write a .gif instead)")
+    dumps = run.dumps()
+    # a final dump at the time of the last periodic one repeats it
+    dumps = [d for i, d in enumerate(dumps) if i + 1 == len(dumps)
+             or abs(dumps[i + 1][0] - d[0]) > 1e-12]
+    if not dumps:
+        raise FileNotFoundError(f"{run.path}: no dumps to animate")
+    if max_frames is not None and len(dumps) > max_frames:
+        keep = np.unique(np.round(np.linspace(0, len(dumps) - 1, max_frames)).astype(int))
+        dumps = [dumps[i] for i in keep]
+    frames = [frame_of(parse_dump(p), t) for t, p in dumps]
+    topo = run.topology if (run.path / "topology.json").exists() else None
+    bubble_ids = ({r.id: r.number for r in topo.bubbles} if topo is not None
+                  else {b: b for b in frames[0].outlines if b > 1})
+    border_ids = {r.id for r in topo.borders} if topo is not None else set()
+    bubbles = run.bubbles
+    values = [(_pressures(bubbles, bubble_ids, fr.t) if color_by == "pressure"
+               else {b: float(fr.n_sides[b]) for b in bubble_ids if b in fr.n_sides})
+              for fr in frames]
+    allv = [x for vals in values for x in vals.values()]
+    lo, hi = (min(allv), max(allv)) if allv else (0.0, 1.0)
+    if color_by == "n_sides":
+        lo, hi = min(lo, 3.0), max(hi, 8.0)
+    norm = plt.Normalize(lo, hi if hi > lo else lo + 1.0)
+    cmap = plt.cm.viridis if color_by == "pressure" else plt.cm.tab10
+
+    width = run.scene.channel.width
+    xs = np.concatenate([fr.films[:, :, 0].ravel() for fr in frames if len(fr.films)]
+                        or [np.array([0.0, width])])
+    x_lo, x_hi = float(xs.min()), float(xs.max())
+    span = x_hi - x_lo + 0.2 * width
+    fig, ax = plt.subplots(figsize=(min(16.0, max(5.0, 2.2 * span / width + 1.5)), 3.0))
+    fig.colorbar(plt.cm.ScalarMappable(norm=norm, cmap=cmap), ax=ax,
+                 label="bubble pressure" if color_by == "pressure" else "number of sides")
+    title = _title(run)
+
+    def draw(i: int) -> None:
+        fr, vals = frames[i], values[i]
+        ax.clear()
+        polys = [fr.outlines[b] for b in vals if b in fr.outlines]
+        ax.add_collection(PolyCollection(polys, facecolors=[cmap(norm(vals[b])) for b in vals
+                                                            if b in fr.outlines],
+                                         edgecolors="none", alpha=0.85))
+        borders = [fr.outlines[b] for b in border_ids if b in fr.outlines]
+        if borders:
+            ax.add_collection(PolyCollection(borders, facecolors="0.75", edgecolors="none"))
+        ax.add_collection(LineCollection(fr.films, colors="k", linewidths=0.8))
+        ax.axhline(0, color="0.3", lw=3)
+        ax.axhline(width, color="0.3", lw=3)
+        ax.set_xlim(x_lo - 0.1 * width, x_hi + 0.1 * width)
+        ax.set_ylim(-0.05 * width, 1.05 * width)
+        ax.set_aspect("equal")
+        ax.set_xlabel("x")
+        ax.set_ylabel("y")
+        ax.set_title(f"{title}, t = {fr.t:.4g}", fontsize=9)
+
+    writer = (PillowWriter(fps=fps) if fmt == "gif"
+              else FFMpegWriter(fps=fps, codec="libx264", extra_args=["-pix_fmt", "yuv420p"]))
+    tick, close = _progress(len(frames), path.name, progress)
+    tmp = path.with_name(f".{path.stem}.partial{path.suffix}")
+    try:
+        with writer.saving(fig, str(tmp), dpi):
+            for i in range(len(frames)):
+                draw(i)
+                writer.grab_frame()
+                tick()
+        tmp.replace(path)
+    finally:
+        close()
+        plt.close(fig)
+        tmp.unlink(missing_ok=True)
+    return path
+
+
+def _title(run: Run) -> str:
+    sc = run.scene
+    f = sc.foam
+    what = "lens" if sc.kind == "lens" else f"{f.kind} foam"
+    return what + (f", V_d = {sc.drive.velocity:g}" if sc.drive else " (static)")
+
+
+def _progress(n: int, label: str, on: bool) -> tuple[Callable[[], None], Callable[[], None]]:
+    if not on:
+        return (lambda: None), (lambda: None)
+    from tqdm import tqdm
+
+    bar = tqdm(total=n, unit="frame", desc=label, dynamic_ncols=True)
+    return (lambda: bar.update(1)), bar.close
+
+
+__all__ = ["animate", "frame_of", "body_loops", "Frame", "COLOR_BY"]

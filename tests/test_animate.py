@@ -1,0 +1,62 @@
+"""``evolver-wrap animate``: an animation of a run's films from its dumps (real Evolver run,
+short), bubbles filled by pressure or number of sides."""
+
+from __future__ import annotations
+
+import shutil
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from evolver_wrap.animate import animate, frame_of
+from evolver_wrap.cli import main
+from evolver_wrap.run import run
+from evolver_wrap.scene import Scene
+
+
+@pytest.fixture(scope="module")
+def foam_run(tmp_path_factory):
+    """A three-bubble staircase pushed at V_d = 1 for a short time, a dump every 0.005."""
+    scene = Scene.from_dict({"foam": {"kind": "staircase", "bubbles": 3, "bubble_area": 0.3},
+                             "drive": {"velocity": 1.0},
+                             "numerics": {"t_max": 0.02, "dump_interval": 0.005}})
+    return run(scene, tmp_path_factory.mktemp("animate") / "run", progress=False)
+
+
+@pytest.mark.evolver
+def test_animation_has_a_frame_per_dump_and_the_foam_moves(foam_run, tmp_path):
+    out = animate(foam_run, tmp_path / "a.gif", progress=False)
+    times = sorted({round(t, 9) for t, _ in foam_run.dumps()})
+    im = Image.open(out)
+    assert im.n_frames == len(times) >= 4
+    im.seek(0)
+    first = np.asarray(im.convert("RGB"), dtype=float)
+    im.seek(im.n_frames - 1)
+    last = np.asarray(im.convert("RGB"), dtype=float)
+    assert np.abs(first - last).mean() > 0.1  # the films moved between the frames
+
+
+@pytest.mark.evolver
+def test_sides_counted_in_the_dump_match_the_run_report(foam_run):
+    fr = frame_of(foam_run.geometry(), 0.0)
+    b = foam_run.bubbles
+    last = b[b["t"] == b["t"].max()].set_index("bubble")
+    for r in foam_run.topology.bubbles:
+        assert fr.n_sides[r.id] == int(last.loc[r.number, "n_sides"])
+
+
+@pytest.mark.evolver
+def test_cli_animates_by_sides_and_refuses_bad_requests(foam_run, tmp_path, capsys):
+    out = tmp_path / "sides.gif"
+    assert main(["animate", str(foam_run.path), "--color-by", "n_sides", "--out", str(out),
+                 "--quiet", "--max-frames", "3"]) == 0
+    assert Image.open(out).n_frames == 3
+    assert main(["animate", str(foam_run.path), "--out", str(tmp_path / "a.avi")]) == 2
+    assert ".gif, .mp4" in capsys.readouterr().err
+    assert main(["animate", str(tmp_path)]) == 2  # not a run directory
+    if shutil.which("ffmpeg") is None:
+        assert main(["animate", str(foam_run.path), "--out", str(tmp_path / "a.mp4")]) == 2
+        assert "ffmpeg" in capsys.readouterr().err
+    with pytest.raises(ValueError, match="color_by"):
+        animate(foam_run, color_by="area")
