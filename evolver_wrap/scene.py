@@ -8,10 +8,15 @@ TOML sections and keys::
 
     [channel]   width          H (default 1)
     [foam]      kind           "lens" (default) | "bamboo" | "staircase" | "polygons"
+                               | "random"
                 bubbles        bamboo, staircase: number of bubbles; polygons: a list of
                                bubbles, each an array of [x, y] corners
                 bubble_area    bamboo, staircase: area of each bubble
                 file           polygons: a 2D string-model Evolver datafile instead
+                seed, polydispersity, length
+                               random: a seeded Voronoi foam of ``bubbles`` bubbles
+                               filling 0 <= x <= length (0: 0.1 H per bubble), areas
+                               spread by ``polydispersity`` (relative standard deviation)
     [lens]      area           A_b, lens area (a scene with [lens] and no [foam] is a lens)
     [drive]     velocity       V_d = (1/H) dA/dt of the driving bubble; omit the section
                                for a static scene (equilibrium only)
@@ -86,10 +91,20 @@ class Lens:
     area: float = 0.205  #: A_b, lens bubble area
 
 
-FOAM_KINDS = ("lens", "bamboo", "staircase", "polygons")
+FOAM_KINDS = ("lens", "bamboo", "staircase", "polygons", "random")
 #: Allowed bubble counts and areas (in units of H^2) of the generated foams.
 FOAM_BUBBLES = {"bamboo": (1, 40), "staircase": (3, 40)}
 FOAM_AREAS = {"bamboo": (0.05, 4.0), "staircase": (0.15, 0.8)}
+
+
+#: The keys of a random foam and their types; allowed ranges of its bubble count and of
+#: its mean bubble area (units of H^2) and polydispersity.
+RANDOM_KEYS = {"bubbles": "int", "seed": "int", "polydispersity": "float", "length": "float"}
+RANDOM_BUBBLES = (2, 1000)
+RANDOM_MEAN_AREA = (0.01, 1.0)
+RANDOM_POLYDISPERSITY = (0.0, 0.5)
+#: A random foam's length per bubble (units of H) when ``length`` is 0.
+RANDOM_LENGTH_PER_BUBBLE = 0.1
 
 
 @dataclass(frozen=True)
@@ -104,11 +119,17 @@ class Foam:
     #: polygons: each bubble's corners [(x, y), ...] (any orientation)
     polygons: tuple[tuple[tuple[float, float], ...], ...] = ()
     file: str = ""  #: polygons: a 2D string-model Evolver datafile to start from
+    seed: int = 0  #: random: seed of the bubbles' Voronoi centres
+    polydispersity: float = 0.0  #: random: relative standard deviation of the bubble areas
+    length: float = 0.0  #: random: the foam fills 0 <= x <= length (0: 0.1 H per bubble)
 
     def to_dict(self) -> dict[str, Any]:
         d: dict[str, Any] = {"kind": self.kind}
         if self.kind in FOAM_BUBBLES:
             d.update(bubbles=self.bubbles, bubble_area=self.bubble_area)
+        elif self.kind == "random":
+            d.update(bubbles=self.bubbles, seed=self.seed,
+                     polydispersity=self.polydispersity, length=self.length)
         elif self.file:
             d["file"] = self.file
         else:
@@ -117,13 +138,25 @@ class Foam:
 
     @classmethod
     def from_dict(cls, values: dict[str, Any], source: str) -> Foam:
-        allowed = {"kind", "bubbles", "bubble_area", "file"}
+        allowed = {"kind", "bubbles", "bubble_area", "file", *RANDOM_KEYS}
         bad = set(values) - allowed
         if bad:
             raise SceneError(f"{source}: unknown key(s) {sorted(f'foam.{b}' for b in bad)}; "
                              f"allowed in [foam]: {sorted(allowed)}")
         kind = values.get("kind", "lens")
         _choice("foam.kind", kind, FOAM_KINDS)
+        only_random = set(values) & (set(RANDOM_KEYS) - {"bubbles"})
+        if kind != "random" and only_random:
+            key = sorted(only_random)[0]
+            raise SceneError(f"foam.{key}: only for kind 'random', not {kind!r}")
+        if kind == "random":
+            if set(values) & {"bubble_area", "file"}:
+                key = sorted(set(values) & {"bubble_area", "file"})[0]
+                raise SceneError(f"foam.{key}: not used by kind 'random' (set bubbles and "
+                                 "length: the mean bubble area is length * H / bubbles)")
+            kw = {"kind": kind, **{k: _coerce(f"foam.{k}", values[k], t)
+                                   for k, t in RANDOM_KEYS.items() if k in values}}
+            return cls(**kw)
         if kind == "polygons":
             if "bubble_area" in values:
                 raise SceneError("foam.bubble_area: not used by kind 'polygons' (each "
@@ -392,12 +425,17 @@ class Scene:
             return self.lens.area
         if self.kind in FOAM_BUBBLES:
             return self.foam.bubble_area
+        if self.kind == "random":
+            return random_mean_area(self.foam, self.channel.width)
         if self.foam.polygons:
             return sum(abs(_shoelace(p)) for p in self.foam.polygons) / len(self.foam.polygons)
         return 0.05 * self.channel.width ** 2  # a datafile's foam: checked by its builder
 
     def _validate_foam(self) -> None:
         f, h = self.foam, self.channel.width
+        if f.kind == "random":
+            self._validate_random()
+            return
         if f.kind in FOAM_BUBBLES:
             lo, hi = FOAM_BUBBLES[f.kind]
             _check("foam.bubbles", f.bubbles, lo <= f.bubbles <= hi, f"in [{lo}, {hi}] for "
@@ -414,6 +452,24 @@ class Scene:
                    f"corners with 0 <= y <= channel.width = {h:g}")
             _check(f"foam.bubbles[{i}]", list(map(list, poly)), abs(_shoelace(poly)) > 1e-6,
                    "a polygon of non-zero area")
+
+    def _validate_random(self) -> None:
+        f, h = self.foam, self.channel.width
+        lo, hi = RANDOM_BUBBLES
+        _check("foam.bubbles", f.bubbles, lo <= f.bubbles <= hi,
+               f"in [{lo}, {hi}] for kind 'random'")
+        _check("foam.seed", f.seed, 0 <= f.seed < 2**32, "in [0, 2^32)")
+        lo, hi = RANDOM_POLYDISPERSITY
+        _check("foam.polydispersity", f.polydispersity, lo <= f.polydispersity <= hi,
+               f"in [{lo:g}, {hi:g}] (relative standard deviation of the bubble areas)")
+        _check("foam.length", f.length, f.length >= 0 and math.isfinite(f.length),
+               f">= 0 (0 = {RANDOM_LENGTH_PER_BUBBLE:g} H per bubble)")
+        lo, hi = RANDOM_MEAN_AREA
+        a = random_mean_area(f, h)
+        _check("foam.length", f.length, lo * h * h <= a <= hi * h * h,
+               f"such that the mean bubble area length * H / bubbles (here {a:.4g}) is in "
+               f"[{lo * h * h:g}, {hi * h * h:g}], i.e. length in "
+               f"[{lo * h * f.bubbles:g}, {hi * h * f.bubbles:g}] for {f.bubbles} bubbles")
 
     # ------------------------------------------------------------------ validation
     def validate(self) -> None:
@@ -501,6 +557,16 @@ class Scene:
         _check("numerics.junction_iterations", n.junction_iterations,
                1 <= n.junction_iterations <= 100, "in [1, 100]")
         _check("numerics.timeout_s", n.timeout_s, n.timeout_s > 0, "> 0")
+
+
+def random_length(foam: Foam, width: float) -> float:
+    """The length a random foam fills (its ``length``, or 0.1 H per bubble)."""
+    return foam.length if foam.length > 0 else RANDOM_LENGTH_PER_BUBBLE * width * foam.bubbles
+
+
+def random_mean_area(foam: Foam, width: float) -> float:
+    """A random foam's mean bubble area, length * H / bubbles."""
+    return random_length(foam, width) * width / foam.bubbles
 
 
 def _shoelace(poly: tuple[tuple[float, float], ...]) -> float:

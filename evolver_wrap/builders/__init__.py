@@ -4,7 +4,7 @@ A builder is the only place that knows a kind's shape. ``lens`` builds the packa
 classic lens meshes; ``bamboo`` and ``staircase`` generate the bubbles' polygons and hand
 them to ``polygons``, the general builder (films from shared sides, junctions, wall
 contacts, optional Plateau borders), which also takes the user's own polygons or a 2D
-string-model datafile.
+string-model datafile; so does ``random_foam`` (a seeded Voronoi foam).
 """
 
 from __future__ import annotations
@@ -21,10 +21,10 @@ if TYPE_CHECKING:
 def build(scene: Scene) -> tuple[Topology, Mesh]:
     """Topology and initial mesh of a scene (raises SceneError for a foam that cannot be
     built: overlapping or disconnected bubbles, fourfold vertices, ...)."""
-    from . import bamboo, lens, polygons, staircase
+    from . import bamboo, lens, polygons, random_foam, staircase
 
     builders = {"lens": lens.build, "bamboo": bamboo.build, "staircase": staircase.build,
-                "polygons": polygons.build}
+                "polygons": polygons.build, "random": random_foam.build}
     return builders[scene.kind](scene)
 
 

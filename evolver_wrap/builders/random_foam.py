@@ -1,0 +1,234 @@
+"""Random foams: a seeded Voronoi foam filling the channel 0 <= y <= H, 0 <= x <= length.
+
+The bubble centres are drawn uniformly (``numpy.random.default_rng(seed)``, so a seed gives
+the same foam on every machine) and moved a few times to their cells' centroids (Lloyd's
+iteration), which spreads them evenly and avoids very short films. The cells are the
+Voronoi cells of the centres together with their mirror images in the four sides of the
+rectangle, so they tile the rectangle exactly, and every film meets a wall, the upstream
+boundary x = 0 and the downstream one x = length at right angles. The driving bubble lies
+upstream of x = 0 and the downstream gas beyond x = length (the general polygons builder
+adds them).
+
+Bubble areas: with ``polydispersity`` p > 0 areas are drawn from a lognormal law of
+relative standard deviation p, scaled so that they add up to the rectangle's area, and the
+cells are power cells (a weighted Voronoi diagram, still straight-sided and convex) whose
+weights are adjusted until each cell has its drawn area. The bubbles' target areas are
+the cells' areas as built (after the short films are removed), and Evolver's minimisation
+relaxes the straight-sided start to equilibrium at them.
+
+Bubbles are numbered from upstream (by the x of their centre).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from ..geometry import Mesh
+from ..topology import Topology
+from .polygons import build_polygons
+
+if TYPE_CHECKING:
+    from ..scene import Scene
+
+Point = tuple[float, float]
+
+#: Lloyd iterations applied to the random centres, and power-weight updates in each.
+LLOYD_ITERATIONS = 40
+WEIGHT_ITERATIONS = 4
+#: No film of the start is shorter than this many longest segments (shorter ones are
+#: removed by a T1 before meshing).
+SHORTEST_FILM_SEGMENTS = 3.0
+
+
+def _cells(centres: np.ndarray, length: float, width: float,
+           weights: np.ndarray | None = None) -> list[np.ndarray]:
+    """The power (weighted Voronoi) cells of ``centres`` clipped to the rectangle (by
+    mirroring), each an (n, 2) array of its corners, counter-clockwise; weights 0 give the
+    Voronoi cells. A cell is the set of points x with |x - c_i|^2 - w_i smallest; its
+    corners are the duals of the lower convex hull of the lifted centres
+    (c_i, |c_i|^2 - w_i)."""
+    from scipy.spatial import ConvexHull
+
+    n = len(centres)
+    w = np.zeros(n) if weights is None else weights
+    x, y = centres[:, 0], centres[:, 1]
+    pts = np.vstack([centres, np.column_stack([-x, y]), np.column_stack([2 * length - x, y]),
+                     np.column_stack([x, -y]), np.column_stack([x, 2 * width - y])])
+    ww = np.tile(w, 5)
+    lifted = np.column_stack([pts, (pts ** 2).sum(axis=1) - ww])
+    hull = ConvexHull(lifted)
+    lower = hull.simplices[hull.equations[:, 2] < 0]
+    k = (pts ** 2).sum(axis=1) - ww
+    a, b, c = pts[lower[:, 0]], pts[lower[:, 1]], pts[lower[:, 2]]
+    # equal power distances: 2 (b - a) . x = k_b - k_a, 2 (c - a) . x = k_c - k_a
+    m = 2 * np.stack([b - a, c - a], axis=1)
+    rhs = np.column_stack([k[lower[:, 1]] - k[lower[:, 0]], k[lower[:, 2]] - k[lower[:, 0]]])
+    dual = np.linalg.solve(m, rhs[:, :, None])[:, :, 0]
+    corners: list[list[np.ndarray]] = [[] for _ in range(n)]
+    for simplex, corner in zip(lower, dual, strict=True):
+        for i in simplex:
+            if i < n:
+                corners[i].append(corner)
+    out = []
+    for i in range(n):
+        if len(corners[i]) < 3:
+            raise ValueError(f"bubble {i + 1} has no cell (weights too uneven)")
+        c = np.unique(np.round(np.array(corners[i]), 12), axis=0)
+        c[:, 0] = np.clip(c[:, 0], 0.0, length)
+        c[:, 1] = np.clip(c[:, 1], 0.0, width)
+        mid = c.mean(axis=0)
+        out.append(c[np.argsort(np.arctan2(c[:, 1] - mid[1], c[:, 0] - mid[0]))])
+    return out
+
+
+def _area_centroid(p: np.ndarray) -> tuple[float, np.ndarray]:
+    x, y = p[:, 0], p[:, 1]
+    x1, y1 = np.roll(x, -1), np.roll(y, -1)
+    cross = x * y1 - x1 * y
+    a = 0.5 * cross.sum()
+    return a, np.array([((x + x1) * cross).sum(), ((y + y1) * cross).sum()]) / (6 * a)
+
+
+def random_cells(n: int, length: float, width: float, seed: int,
+                 polydispersity: float = 0.0) -> list[np.ndarray]:
+    """The n cells of a seeded foam of the rectangle, upstream first (ordered by centroid
+    x): Lloyd-relaxed Voronoi cells, or with ``polydispersity`` > 0 power cells whose
+    weights are adjusted until each cell has its target area (lognormal, of that relative
+    spread, seeded), the centres still moved to their cells' centroids."""
+    rng = np.random.default_rng(seed)
+    centres = rng.uniform([0.0, 0.0], [length, width], size=(n, 2))
+    targets = _lognormal_areas(n, length * width, polydispersity, seed)
+    weights = np.zeros(n)
+    step = 0.5 / 3.0  # dA/dw is about 3 for a hexagonal cell: half a Newton step
+    for it in range(LLOYD_ITERATIONS):
+        cells = _cells(centres, length, width, weights)
+        if targets is not None and it >= LLOYD_ITERATIONS // 3:  # once spread evenly
+            for _ in range(WEIGHT_ITERATIONS):
+                areas = np.array([_area_centroid(c)[0] for c in cells])
+                trial = weights + step * (targets - areas)
+                try:
+                    cells = _cells(centres, length, width, trial - trial.mean())
+                except ValueError:  # a cell vanished: smaller steps
+                    step *= 0.5
+                    continue
+                weights = trial - trial.mean()
+        centres = np.array([_area_centroid(c)[1] for c in cells])
+    cells = _cells(centres, length, width, weights)
+    return sorted(cells, key=lambda c: _area_centroid(c)[1][0])
+
+
+def _lognormal_areas(n: int, total: float, polydispersity: float, seed: int
+                     ) -> np.ndarray | None:
+    """n areas of relative standard deviation ``polydispersity`` adding up to ``total``
+    (None for 0: the Voronoi cells' own)."""
+    if polydispersity == 0:
+        return None
+    rng = np.random.default_rng([seed, 1])
+    s = math.sqrt(math.log(1 + polydispersity**2))
+    draw = rng.lognormal(-0.5 * s * s, s, size=n)
+    return draw * total / draw.sum()
+
+
+def _pos(cell: list[Point], p: Point) -> int:
+    return cell.index(p)
+
+
+def _has_side(cell: list[Point], a: Point, b: Point) -> bool:
+    if a not in cell or b not in cell:
+        return False
+    i, j = cell.index(a), cell.index(b)
+    return abs(i - j) in (1, len(cell) - 1)
+
+
+def _short_film(cells: list[list[Point]], width: float, shortest: float
+                ) -> tuple[Point, Point] | None:
+    """The shortest film (a side two cells share, not on a wall) below ``shortest``."""
+    best, found = shortest, None
+    for c in cells:
+        for a, b in zip(c, c[1:] + c[:1], strict=True):
+            if a[1] == b[1] and a[1] in (0.0, width):
+                continue  # a wall piece
+            d = math.dist(a, b)
+            if d < best:
+                best, found = d, (a, b)
+    return found
+
+
+def remove_short_films(cells: list[list[Point]], length: float, width: float,
+                       shortest: float) -> list[list[Point]]:
+    """T1s on the Voronoi start until no film is shorter than ``shortest``: each short film
+    between cells A and B, with cells C and D at its ends, is replaced by a film of length
+    1.5 ``shortest`` between C and D, across the old one (at a wall, C is the wall and the
+    new film is the piece of wall D now touches). The driving bubble and the downstream gas
+    take part as cells, so a film of the upstream or downstream boundary is treated alike."""
+    up = [(0.0, width), (-1.0, width), (-1.0, 0.0)] + sorted(
+        {p for c in cells for p in c if p[0] == 0.0}, key=lambda p: p[1])
+    down = [(length, 0.0), (length + 1.0, 0.0), (length + 1.0, width)] + sorted(
+        {p for c in cells for p in c if p[0] == length}, key=lambda p: -p[1])
+    foam = [up, down, *cells]
+    corners = {(0.0, 0.0), (0.0, width), (length, 0.0), (length, width)}
+    for _ in range(20 * len(cells)):
+        film = _short_film(foam[2:], width, shortest)
+        if film is None:
+            return foam[2:]
+        u, v = film
+        if u in corners or v in corners:
+            raise ValueError(f"a film of length {math.dist(u, v):.3g} ends at a corner of "
+                             "the foam")
+        if v[1] in (0.0, width):
+            u, v = v, u  # u on a wall, if either end is
+        a_cell, b_cell = [c for c in foam if _has_side(c, u, v)]
+        ends = [c for c in foam if u in c and c is not a_cell and c is not b_cell]
+        d_cell = next(c for c in foam if v in c and c is not a_cell and c is not b_cell)
+        ax, ay = _area_centroid(np.array(a_cell))[1]
+        m = 0.5 * (np.array(u) + np.array(v))
+        t = (np.array(v) - np.array(u)) / math.dist(u, v)
+        n = np.array([-t[1], t[0]])
+        if np.dot(n, [ax - m[0], ay - m[1]]) < 0:
+            n = -n  # towards A
+        half = 0.75 * shortest
+        if u[1] in (0.0, width):  # a wall T1: the new side lies on the wall
+            sx = math.copysign(1.0, ax - u[0])
+            p, q = (u[0] + sx * half, u[1]), (u[0] - sx * half, u[1])
+        else:
+            p, q = tuple(m + half * n), tuple(m - half * n)
+        p, q = (float(p[0]), float(p[1])), (float(q[0]), float(q[1]))
+        # in C and D the corner splits in two: p on A's side, q on B's
+        splits = []
+        for cell, w in [(c, u) for c in ends] + [(d_cell, v)]:
+            i = _pos(cell, w)
+            splits.append((cell, w, [p, q] if _has_side(a_cell, cell[i - 1], w) else [q, p]))
+        for cell, new in ((a_cell, p), (b_cell, q)):
+            i, j = _pos(cell, u), _pos(cell, v)
+            keep = [x for k, x in enumerate(cell) if k not in (i, j)]
+            keep.insert(min(i, j) if abs(i - j) == 1 else len(keep), new)
+            cell[:] = keep
+        for cell, w, pair in splits:
+            i = _pos(cell, w)
+            cell[i:i + 1] = pair
+    raise ValueError("the Voronoi start keeps making short films")
+
+
+def shortest_side(cells: list[np.ndarray]) -> float:
+    """The shortest side of any cell (a Voronoi film, or a piece of wall or boundary)."""
+    return min(float(np.min(np.hypot(*(np.roll(c, -1, axis=0) - c).T))) for c in cells)
+
+
+def build(scene: Scene) -> tuple[Topology, Mesh]:
+    from ..scene import SceneError, random_length
+
+    f, width = scene.foam, scene.channel.width
+    length = random_length(f, width)
+    cells = random_cells(f.bubbles, length, width, f.seed, f.polydispersity)
+    polys: list[list[Point]] = [[(float(x), float(y)) for x, y in c] for c in cells]
+    shortest = SHORTEST_FILM_SEGMENTS * scene.numerics.segment_max
+    try:
+        polys = remove_short_films(polys, length, width, shortest)
+    except ValueError as exc:
+        raise SceneError(f"foam.seed: the Voronoi start of seed {f.seed} cannot be made "
+                         f"free of films shorter than {shortest:.3g} ({exc}): choose another "
+                         "seed") from exc
+    return build_polygons(scene, polys, "random")

@@ -1,0 +1,73 @@
+"""Random foams (``[foam] kind = "random"``): a seeded, reproducible Voronoi-type start
+filling the channel, relaxed to equilibrium by Evolver's minimisation."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from evolver_wrap.analysis import corner_angles
+from evolver_wrap.builders import build
+from evolver_wrap.builders.random_foam import SHORTEST_FILM_SEGMENTS, random_cells
+from evolver_wrap.run import run
+from evolver_wrap.scene import Scene, SceneError
+
+
+def random_scene(**kw) -> Scene:
+    return Scene.from_dict({"foam": {"kind": "random", **kw}})
+
+
+def test_same_seed_same_foam_and_another_seed_another():
+    a = random_cells(15, 1.5, 1.0, seed=7, polydispersity=0.2)
+    b = random_cells(15, 1.5, 1.0, seed=7, polydispersity=0.2)
+    c = random_cells(15, 1.5, 1.0, seed=8, polydispersity=0.2)
+    assert all(np.array_equal(x, y) for x, y in zip(a, b, strict=True))
+    assert not all(x.shape == y.shape and np.allclose(x, y) for x, y in zip(a, c, strict=True))
+
+
+def test_the_foam_fills_the_channel_with_no_short_film():
+    scene = random_scene(bubbles=30, seed=3, polydispersity=0.25, length=3.0)
+    topo, m = build(scene)
+    assert len(topo.bubbles) == 30
+    areas = np.array([b.area for b in topo.bubbles])
+    assert abs(areas.sum() - 3.0) < 1e-9  # the rectangle 0 <= x <= 3, 0 <= y <= 1
+    assert 0.1 < areas.std() / areas.mean() < 0.4  # polydisperse
+    xs = [m.xy(v["id"])[0] for v in m.vertices if v["kind"] != 3]
+    assert min(xs) > -0.05 and max(xs) < 3.05
+    shortest = SHORTEST_FILM_SEGMENTS * scene.numerics.segment_max
+    lengths = {}
+    for e in m.edges:
+        if e["film"] > 0:
+            lengths[e["film"]] = lengths.get(e["film"], 0.0) + float(
+                np.hypot(*(np.array(m.xy(e["v2"])) - m.xy(e["v1"]))))
+    assert min(lengths.values()) >= shortest * (1 - 1e-9)
+    # bubbles are numbered from upstream
+    assert topo.bubbles[0].number == 1
+
+
+@pytest.mark.parametrize("foam, key", [
+    ({"bubbles": 1}, "foam.bubbles"),
+    ({"bubbles": 20, "length": 0.05}, "foam.length"),
+    ({"bubbles": 20, "polydispersity": 0.8}, "foam.polydispersity"),
+    ({"bubbles": 20, "seed": -3}, "foam.seed"),
+    ({"bubbles": 20, "bubble_area": 0.1}, "foam.bubble_area"),
+])
+def test_bad_random_foams_are_refused_naming_the_key(foam, key):
+    with pytest.raises(SceneError, match=key.replace(".", r"\.")):
+        random_scene(**foam)
+    with pytest.raises(SceneError, match=r"foam\.seed"):
+        Scene.from_dict({"foam": {"kind": "bamboo", "seed": 2}})
+
+
+@pytest.mark.evolver
+def test_random_foam_of_twenty_relaxes_to_plateau_equilibrium(tmp_path):
+    scene = random_scene(bubbles=20, seed=1, polydispersity=0.2)
+    r = run(scene, tmp_path / "random", progress=False)
+    s = r.summary
+    assert s["status"] == "static" and s["n_bubbles"] == 20
+    ang = corner_angles(r.geometry())
+    assert len(ang) > 30
+    assert ang["error"].abs().max() < 0.03, ang.sort_values("error")  # 120 and 90 degrees
+    topo, b = r.topology, r.bubbles
+    for num, area in zip(b["bubble"], b["area"], strict=True):
+        assert abs(area - topo.bubble(int(num)).area) < 1e-7
