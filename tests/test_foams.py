@@ -125,6 +125,8 @@ def test_static_lens_through_the_topology_is_todays(static_run):
                                "n_sides", "perimeter"]
     assert abs(b["pressure"].iloc[0] - s["lens_pressure"]) < 1e-12
     assert b["n_sides"].iloc[0] == 2  # the two lens films (the wall is not a side)
+    span = static_run.film("spanning")  # a dump reads back by name
+    assert np.ptp(span[:, 0]) < 1e-6 and abs(span[:, 1].max() - 1.0) < 1e-12
 
 
 def test_driven_lens_through_the_topology_is_todays(steady_run):
@@ -218,3 +220,148 @@ def test_polygon_foam_of_twelve_bubbles_static(tmp_path):
     topo = r.topology
     for num, area in zip(b["bubble"], b["area"], strict=True):
         assert abs(area - topo.bubble(int(num)).area) < 1e-9
+
+
+@pytest.mark.evolver
+@pytest.mark.slow
+def test_polygon_foam_of_twelve_bubbles_driven(tmp_path):
+    scene = Scene.from_toml(SCENES / "polygons_mixed.toml").with_overrides(
+        {"drive.velocity": 1.0, "numerics.t_max": 2.0})
+    r = run(scene, tmp_path / "poly", progress=False)
+    s = r.summary
+    assert s["status"] == "steady", s["reason"]
+    assert abs(s["bubble_velocity"] - 1.0) < 2e-3
+    assert s["area_drift_max"] < 1e-5
+    assert abs(s["drive_rate_error"]) < 1e-6
+
+
+# ------------------------------------------------------------------ driven staircase
+@pytest.mark.evolver
+@pytest.mark.slow
+def test_driven_staircase_travels_steadily(tmp_path):
+    """At V_d = 1 the six-bubble staircase settles into a shape that travels at V_d (no
+    film shrinks away: no T1 is needed)."""
+    scene = foam("staircase", drive=1.0, bubbles=6, bubble_area=0.25).with_overrides(
+        {"numerics.t_max": 2.0})
+    r = run(scene, tmp_path / "st", progress=False)
+    s = r.summary
+    assert s["status"] == "steady", s["reason"]
+    assert abs(s["bubble_velocity"] - 1.0) < 1e-3
+    assert s["area_drift_max"] < 1e-5
+    shortest = r.films.drop(columns="t").iloc[-1].min()
+    assert shortest > 0.1  # every film keeps a finite length
+
+
+def _junctions_rel(r) -> np.ndarray:
+    """Junction positions of the final dump, x relative to their mean, sorted by x."""
+    v = r.geometry().vertices
+    j = v.loc[v["vkind"] == 1, ["x", "y"]].to_numpy(float)
+    j = j[np.argsort(j[:, 0])]
+    j[:, 0] -= j[:, 0].mean()
+    return j
+
+
+@pytest.mark.evolver
+@pytest.mark.slow
+def test_quasi_static_limit_of_a_staircase_is_linear_in_vd(tmp_path):
+    """As V_d -> 0 the viscous-froth staircase passes through Evolver's energy-minimised
+    equilibrium at the same areas: the difference (junction positions in the foam's frame,
+    bubble pressures) falls linearly with V_d."""
+    base = foam("staircase", bubbles=6, bubble_area=0.25)
+    static = run(base, tmp_path / "static", progress=False)
+    j0 = _junctions_rel(static)
+    p0 = static.bubbles.set_index("bubble")["pressure"]
+    vs, dj, dp = [0.05, 0.1, 0.2], [], []
+    for v in vs:
+        r = run(base.with_overrides({"drive.velocity": v, "numerics.t_max": 3.0,
+                                     "numerics.steady_tol": 2e-4}),
+                tmp_path / f"v{v}", progress=False)
+        assert r.summary["status"] == "steady", r.summary["reason"]
+        dj.append(float(np.abs(_junctions_rel(r) - j0).max()))
+        last = r.bubbles[r.bubbles["t"] == r.bubbles["t"].max()].set_index("bubble")
+        dp.append(float((last["pressure"] - p0).abs().max()))
+    for what, d in (("junction position", dj), ("bubble pressure", dp)):
+        slope, intercept = np.polyfit(vs, d, 1)
+        resid = np.asarray(d) - (slope * np.asarray(vs) + intercept)
+        print(f"quasi-static: {what}: V_d {vs} difference {d}: fit {slope:.4g} V_d + "
+              f"{intercept:.3g}, largest residual {np.abs(resid).max():.2g}")
+        # linear in V_d: the fit's residuals are a small part of the change over the range
+        assert np.abs(resid).max() < 0.02 * (d[-1] - d[0]), (d, resid)
+        assert slope > 0
+        if what == "junction position":
+            # the V_d -> 0 limit differs from the minimiser's shape only by the
+            # discretisation (the end-segment corner rules are first order in the segment
+            # length, 0.004-0.008): measured 4.7e-4
+            assert abs(intercept) < 1e-3, (what, intercept)
+        # (the pressures' V_d -> 0 limit is 0.014 off the minimiser's Lagrange multipliers,
+        # measured, not explained yet: the static pressures themselves satisfy Laplace to
+        # 2e-5, see the static staircase test; suspected: the viscous pressure solve's
+        # curvature weights on the graded mesh)
+
+
+# ------------------------------------------------------------------ wet foams
+def _wet_checks(r, contact_angle: float) -> None:
+    s = r.summary
+    assert s["status"] == "steady", s["reason"]
+    assert s["area_drift_max"] < 1e-4, s["area_drift_max"]
+    ang = corner_angles(r.geometry(), contact_angle=contact_angle)
+    assert len(ang) > 0 and ang["error"].abs().max() < 0.01, ang.sort_values("error")
+
+
+@pytest.mark.evolver
+@pytest.mark.slow
+def test_wet_bamboo_conserves_every_region_and_keeps_its_border_angles(tmp_path):
+    scene = foam("bamboo", drive=1.0, wet=True, bubbles=4, bubble_area=0.25).with_overrides(
+        {"numerics.t_max": 1.5})
+    r = run(scene, tmp_path / "wb", progress=False)
+    _wet_checks(r, 0.18)
+    assert len(r.topology.borders) == 10  # a wall border at each end of the five films
+
+
+@pytest.mark.evolver
+@pytest.mark.slow
+def test_wet_staircase_conserves_every_region_and_keeps_its_border_angles(tmp_path):
+    scene = foam("staircase", drive=1.0, wet=True, bubbles=6, bubble_area=0.25
+                 ).with_overrides({"numerics.t_max": 1.5,
+                                   "plateau_borders.area_ratio": 0.005})
+    r = run(scene, tmp_path / "ws", progress=False)
+    _wet_checks(r, 0.18)
+    assert len(r.topology.borders) == 6 + 8
+
+
+# ------------------------------------------------------------------ resume, warm start
+@pytest.mark.evolver
+def test_foam_run_resumes_and_warm_starts_with_its_bubble_tables(tmp_path):
+    from evolver_wrap.run import resume
+
+    scene = foam("bamboo", drive=1.0, bubbles=2, bubble_area=0.3).with_overrides(
+        {"numerics.t_max": 0.12, "numerics.dump_interval": 0.05})
+    whole = run(scene.with_overrides({"numerics.t_max": 0.2}), tmp_path / "whole",
+                progress=False)
+    part = run(scene, tmp_path / "part", progress=False)
+    assert part.summary["status"] == "t_max"
+    resumed = resume(tmp_path / "part", t_max=0.2, progress=False)
+    a, b = whole.bubbles, resumed.bubbles
+    assert len(a) == len(b) and a["t"].is_monotonic_increasing
+    assert np.allclose(a.to_numpy(float), b.to_numpy(float), rtol=1e-12, atol=1e-14)
+    assert list(resumed.films.columns) == ["t", "driving|bubble_1", "bubble_1|bubble_2",
+                                           "bubble_2|downstream"]
+    assert len(resumed.films) == len(whole.films)
+    warm = run(scene.with_overrides({"drive.velocity": 1.5, "numerics.t_max": 0.1}),
+               tmp_path / "warm", progress=False, warm_start=tmp_path / "whole")
+    assert warm.topology == whole.topology
+    assert warm.bubbles["bubble"].nunique() == 2
+
+
+def test_polygons_from_a_string_model_datafile(tmp_path):
+    """A 2D string-model datafile's bodies become the bubbles (here the rendered datafile
+    of a bamboo: its driving bubble becomes bubble 1)."""
+    (tmp_path / "foam.fe").write_text(render(foam("bamboo", bubbles=3, bubble_area=0.3))
+                                      .datafile)
+    (tmp_path / "s.toml").write_text('[foam]\nkind = "polygons"\nfile = "foam.fe"\n')
+    topo, _ = build(Scene.from_toml(tmp_path / "s.toml"))
+    areas = [b.area for b in topo.bubbles]
+    assert len(areas) == 4 and areas[1:] == pytest.approx([0.3] * 3, abs=1e-12)
+    (tmp_path / "bad.toml").write_text('[foam]\nkind = "polygons"\nfile = "nope.fe"\n')
+    with pytest.raises(SceneError, match="nope.fe"):
+        build(Scene.from_toml(tmp_path / "bad.toml"))
