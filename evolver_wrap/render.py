@@ -94,7 +94,19 @@ def effect_blocks(scene: Scene) -> list[str]:
         blocks.insert(blocks.index("junction"), "end_tangent")
     if scene.numerics.method == "implicit":
         blocks.insert(blocks.index("pressure"), "implicit")
+    if rearranges(scene):
+        blocks.insert(blocks.index("stepper"), "t1")
     return STATIC_BLOCKS + blocks
+
+
+#: Foam kinds whose films can shrink away between two junctions (T1s rendered).
+T1_KINDS = ("random", "polygons", "staircase")
+
+
+def rearranges(scene: Scene) -> bool:
+    """A driven dry foam of a kind that can rearrange (not the lens, not bamboo): the
+    scene's script gets the T1 block."""
+    return scene.dynamic and not scene.wet and scene.kind in T1_KINDS
 
 
 def build_mesh(scene: Scene) -> Mesh:

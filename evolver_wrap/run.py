@@ -55,12 +55,14 @@ from .render import (
     SCRIPT,
     TOPOLOGY_FILE,
     WARM_DATAFILE,
+    rearranges,
     render,
     render_resume,
     render_warm_start,
     template_digest,
 )
 from .scene import Scene
+from .t1 import write_t1_log
 from .topology import Topology
 from .version import __version__
 
@@ -537,6 +539,8 @@ def _execute(out: Path, scene: Scene, manifest: dict[str, Any], binary: Path, da
                         windows=stream.windows if stream else None,
                         bubbles=read_timeseries(out / BUBBLES_FILE))
     summary.update(_detach_fields(status, summary, stream))
+    if rearranges(scene):  # the T1 log (t1.csv) of a foam that can rearrange
+        summary.update(write_t1_log(out, out / LOG_FILE, _topology_of(out)))
     manifest.update({"end": _now(), "status": status, "reason": reason})
     _record_end(out, summary, manifest, error)
     if error is not None:

@@ -260,6 +260,9 @@ class Numerics:
     #: Crank-Nicolson (second order in dt)
     implicit_theta: float = 0.5
     timeout_s: float = 3600.0  #: wall-clock limit of the Evolver process
+    #: a film between two junctions shorter than this is swapped by a T1 (foams that can
+    #: rearrange); 0 = segment_max
+    t1_length: float = 0.0
     #: the named protocol the values above started from (see PRESETS); keys set beside it
     #: in a scene file override the preset's
     preset: str = "fast"
@@ -283,6 +286,11 @@ class Numerics:
     def interior_segment_limit(self) -> float:
         """interior_segment_min within [segment_min, segment_max / 2] (0: segment_min)."""
         return min(max(self.interior_segment_min, self.segment_min), self.segment_max / 2)
+
+    @property
+    def t1_threshold(self) -> float:
+        """t1_length, or segment_max when 0."""
+        return self.t1_length if self.t1_length > 0 else self.segment_max
 
     @property
     def detach_threshold(self) -> float:
@@ -561,6 +569,8 @@ class Scene:
         _check("numerics.junction_iterations", n.junction_iterations,
                1 <= n.junction_iterations <= 100, "in [1, 100]")
         _check("numerics.timeout_s", n.timeout_s, n.timeout_s > 0, "> 0")
+        _check("numerics.t1_length", n.t1_length, 0 <= n.t1_length <= 0.1 * h,
+               f"in [0, {0.1 * h:g}] (0 = segment_max)")
 
 
 def random_length(foam: Foam, width: float) -> float:

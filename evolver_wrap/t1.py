@@ -1,0 +1,66 @@
+"""The T1 log of a run: every topological change the script made (the ``T1 ...`` lines of
+``evolver.log``, printed by the t1 block) as ``t1.csv``, and their number for the summary.
+
+A line ``T1 t kind x y film left_before right_before left_after right_after`` gives the
+time, the kind (``interior``: a film between two junctions swapped), the film's midpoint,
+its id, and the regions (body ids, 0 the downstream gas) on its left and right before and
+after. ``t1.csv`` adds the regions' names from ``topology.json`` (``bubble_7``, ...): the
+film keeps its id, the regions it separates change.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+from pathlib import Path
+from typing import Any
+
+from .files import atomic_write_text
+from .topology import Topology
+
+T1_FILE = "t1.csv"
+T1_COLUMNS = ["t", "kind", "x", "y", "film", "left_before", "right_before", "left_after",
+              "right_after", "regions_before", "regions_after"]
+
+
+def parse_t1_lines(lines: list[str], topo: Topology | None) -> tuple[list[dict[str, Any]], int]:
+    """The T1 rows of a log's lines, and the number of refused swaps (``T1REFUSED``)."""
+    names = {r.id: r.name for r in topo.regions} if topo is not None else {}
+
+    def name(rid: int) -> str:
+        return names.get(rid, f"region_{rid}")
+
+    rows, refused = [], 0
+    for line in lines:
+        if line.startswith("T1REFUSED "):
+            refused += 1
+            continue
+        if not line.startswith("T1 "):
+            continue
+        w = line.split()
+        if len(w) != 10:
+            continue  # a truncated last line of a killed run
+        lb, rb, la, ra = (int(x) for x in w[6:10])
+        rows.append({"t": float(w[1]), "kind": w[2], "x": float(w[3]), "y": float(w[4]),
+                     "film": int(w[5]), "left_before": name(lb), "right_before": name(rb),
+                     "left_after": name(la), "right_after": name(ra),
+                     "regions_before": f"{name(lb)}|{name(rb)}",
+                     "regions_after": f"{name(la)}|{name(ra)}"})
+    return rows, refused
+
+
+def write_t1_log(out: Path, log: Path, topo: Topology | None) -> dict[str, Any]:
+    """Write ``out/t1.csv`` from the log; the summary's fields ``n_t1``, ``n_t1_refused``
+    and ``t_first_t1`` (null with a reason when there was none)."""
+    text = log.read_text(errors="replace") if log.exists() else ""
+    rows, refused = parse_t1_lines(text.splitlines(), topo)
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=T1_COLUMNS, lineterminator="\n")
+    w.writeheader()
+    w.writerows(rows)
+    atomic_write_text(out / T1_FILE, buf.getvalue())
+    first = min((r["t"] for r in rows), default=None)
+    fields: dict[str, Any] = {"n_t1": len(rows), "n_t1_refused": refused, "t_first_t1": first}
+    if first is None:
+        fields["t_first_t1_reason"] = "no T1 in the run"
+    return fields
