@@ -140,3 +140,37 @@ def test_t1_lines_become_rows_with_region_names(tmp_path):
     fields = write_t1_log(tmp_path, tmp_path / "evolver.log", topo)
     assert fields["n_t1"] == 1 and fields["t_first_t1"] == 0.25
     assert (tmp_path / "t1.csv").read_text().count("\n") == 2
+
+
+@pytest.mark.evolver
+@pytest.mark.slow
+def test_three_bubble_staircase_at_vd_15_makes_an_interior_t1(tmp_path):
+    """Pushed hard (V_d = 15), the three-bubble staircase's spine film between bubbles 1
+    and 2 shrinks to the threshold at t ~ 0.11 and is swapped: bubble 3 meets the driving
+    bubble. Through the swap no area is lost (the moved area is budgeted), the junctions
+    are back at 120 degrees by the next dump, and the swap is not undone."""
+    from evolver_wrap.analysis import corner_angles
+    from evolver_wrap.dump import parse_dump
+    from evolver_wrap.run import run
+
+    scene = Scene.from_dict({"foam": {"kind": "staircase", "bubbles": 3, "bubble_area": 0.3},
+                             "drive": {"velocity": 15.0},
+                             "numerics": {"t_max": 0.15, "dt": 2e-4, "dump_interval": 0.01}})
+    r = run(scene, tmp_path / "st3", progress=False)
+    s = r.summary
+    assert s["status"] == "t_max" and s["n_t1"] == 1 and s["n_t1_refused"] == 0
+    assert 0.09 < s["t_first_t1"] < 0.13
+    import pandas as pd
+
+    t1 = pd.read_csv(r.path / "t1.csv")
+    assert t1.loc[0, "regions_before"] == "bubble_1|bubble_2"
+    assert t1.loc[0, "regions_after"] == "bubble_3|driving"
+    b = r.bubbles
+    for _, g in b.groupby("bubble"):
+        dev = (g.set_index("t")["area"] - 0.3).abs() / 0.3
+        assert dev.loc[s["t_first_t1"] + 2e-3:].max() < 1e-4  # the swapped area is recovered
+    after = [p for t, p in r.dumps() if t > s["t_first_t1"] + 5e-3]
+    ang = corner_angles(parse_dump(after[0]))
+    assert ang["error"].abs().max() < 0.01
+    last = b[b["t"] == b["t"].max()].set_index("bubble")["n_sides"]
+    assert last.to_dict() == {1: 2, 2: 3, 3: 4}
