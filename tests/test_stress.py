@@ -347,11 +347,12 @@ def test_largest_allowed_border_range_end_is_refused_before_running():
                                           "plateau_borders.area_ratio": 0.05})
 
 
-def test_contact_angle_below_the_range_is_refused_before_running(matrix):
+def test_contact_angle_below_the_range_is_refused_before_running(tmp_path):
     # theta = 0.05 (the old bottom of the range): the explicit scheme wobbled the lens area by
     # 1e-4 at dt 1e-5, failed its area guard at 5e-6 and mesh_oscillation at 2e-5 and 4e-5;
     # the default protocol failed mesh_oscillation at t = 0.008. Now refused, naming the range
-    s = matrix["theta_below_range"]
+    # (before Evolver starts: this test needs no binary)
+    s = run_case(BY_NAME["theta_below_range"], tmp_path)
     assert s["status"] == "refused", s
     assert "plateau_borders.contact_angle" in s["reason"] and "[0.1, 1.0]" in s["reason"]
 
