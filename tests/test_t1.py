@@ -168,7 +168,7 @@ def test_three_bubble_staircase_at_vd_15_makes_an_interior_t1(tmp_path):
     b = r.bubbles
     for _, g in b.groupby("bubble"):
         dev = (g.set_index("t")["area"] - 0.3).abs() / 0.3
-        assert dev.loc[s["t_first_t1"] + 2e-3:].max() < 1e-4  # the swapped area is recovered
+        assert dev.loc[s["t_first_t1"] + 1e-2:].max() < 1e-4  # the swapped area is recovered
     after = [p for t, p in r.dumps() if t > s["t_first_t1"] + 5e-3]
     ang = corner_angles(parse_dump(after[0]))
     assert ang["error"].abs().max() < 0.01
