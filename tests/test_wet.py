@@ -125,6 +125,7 @@ def test_fast_wet_lens_detaches_when_the_leading_film_vanishes(tmp_path):
     assert abs(s["lens_area_drift"]) < 1e-3 and s["border_area_drift"] < 1e-3
 
 
+@pytest.mark.evolver
 def test_default_wet_lens_matches_the_converged_reference(tmp_path):
     """The standard wet case with the default numerics and stop rule against the stored
     converged reference (evolver_wrap/data/wet_reference.json, bench/wet_reference.py: the
@@ -138,6 +139,7 @@ def test_default_wet_lens_matches_the_converged_reference(tmp_path):
         assert abs(s[q] / ref[q].value - 1) < tol, (q, s[q], ref[q])
 
 
+@pytest.mark.evolver
 def test_radius_border_mesh_resolves_a_small_border_like_a_large_one(tmp_path):
     """numerics.border_mesh = "radius": on and at a border smaller than the standard case's
     every segment limit is scaled by r / r_standard, so a border interface has about as many
