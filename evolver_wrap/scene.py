@@ -633,7 +633,7 @@ def border_segment_scale(scene: Scene) -> float:
         return 1.0
     pb = scene.plateau_borders
     assert pb is not None
-    return min(1.0, border_radius(pb.area_ratio, scene.lens.area) / BORDER_RADIUS_STANDARD)
+    return min(1.0, border_radius(pb.area_ratio, scene.reference_area) / BORDER_RADIUS_STANDARD)
 
 
 def max_implicit_dt(segment_min: float, velocity: float) -> float:

@@ -23,8 +23,10 @@ SCENES = Path(__file__).resolve().parent.parent / "scenes"
 #: Today's lens numbers, recorded on main at 247cae8 before the topology layer existed
 #: (`evolver-wrap run scenes/standard_dry.toml`, default numerics; and the static lens).
 MAIN_STATIC_HEIGHT = 0.500342117557304
-MAIN_V2 = {"height": 0.446036668067633, "phi": 0.353218577649246,
-           "drive_pressure": 2.59048480641024}
+# (the second-order default numerics of issue 14; before: h 0.446036668067633,
+# phi 0.353218577649246, P_d 2.59048480641024)
+MAIN_V2 = {"height": 0.446216160175844, "phi": 0.351677671671163,
+           "drive_pressure": 2.58416749128519}
 
 
 def foam(kind: str, drive: float | None = None, wet: bool = False, **kw) -> Scene:
@@ -304,7 +306,8 @@ def _wet_checks(r, contact_angle: float) -> None:
     s = r.summary
     assert s["status"] == "steady", s["reason"]
     assert s["area_drift_max"] < 1e-4, s["area_drift_max"]
-    ang = corner_angles(r.geometry(), contact_angle=contact_angle)
+    ang = corner_angles(r.geometry(), contact_angle=contact_angle,
+                        corner_rule=r.scene.numerics.corner_rule)
     assert len(ang) > 0 and ang["error"].abs().max() < 0.01, ang.sort_values("error")
 
 
