@@ -65,8 +65,8 @@ def summarise(ts: pd.DataFrame, scene: Scene, status: str, reason: str, *, steps
         out["area"] = scene.lens.area
     else:
         out["kind"] = scene.kind
-        out["bubble_area"] = scene.foam.bubble_area if scene.foam.polygons == () and \
-            not scene.foam.file else None
+        out["bubble_area"] = (scene.foam.bubble_area if scene.kind in ("bamboo", "staircase")
+                              else None)
     out.update({"velocity": scene.drive.velocity if scene.drive else 0.0,
                 "area_ratio": (scene.plateau_borders.area_ratio if scene.wet else 0.0),
                 "contact_angle": (scene.plateau_borders.contact_angle if scene.wet

@@ -62,14 +62,15 @@ TOPOLOGY_FILE = "topology.json"
 class Rendered:
     datafile: str
     script: str
-    topology: Topology
+    topology: Topology | None = None  #: written beside them as topology.json
 
     def write(self, directory: Path) -> tuple[Path, Path]:
         directory.mkdir(parents=True, exist_ok=True)
         fe, cmd = directory / DATAFILE, directory / SCRIPT
         fe.write_text(self.datafile)
         cmd.write_text(self.script)
-        self.topology.write(directory / TOPOLOGY_FILE)
+        if self.topology is not None:
+            self.topology.write(directory / TOPOLOGY_FILE)
         return fe, cmd
 
 
