@@ -156,8 +156,8 @@ def _end_shift(v: pd.DataFrame, chain: list[int]) -> float:
     """How far a curve's tangent at its end ``chain[0]`` turns back from the end segment
     chain[0]->chain[1] (radians, counter-clockwise positive): kappa l1 / 2 with kappa from the
     turning at chain[2] (as the ``extrapolated`` corner rule, end_tangent.cmd); 0 for a curve
-    of fewer than three segments."""
-    if len(chain) < 4:
+    of fewer than four segments."""
+    if len(chain) < 4 or v.loc[chain[3], "vkind"] != 0:
         return 0.0
     xy = v.loc[chain[:4], ["x", "y"]].to_numpy(float)
     a, b, c = xy[1] - xy[0], xy[2] - xy[1], xy[3] - xy[2]
