@@ -12,7 +12,10 @@ from evolver_wrap.reproduce import reproduce
 @pytest.fixture(scope="module")
 def quick_figures(tmp_path_factory):
     out = tmp_path_factory.mktemp("paper")
-    return out, reproduce(["fig3", "fig4", "fig5", "fig6"], out, quick=True)
+    files = reproduce(["fig3", "fig4", "fig5", "fig6"], out, quick=True)
+    # later calls rewrite timing.csv: keep the first one's
+    (out / "timing-first.csv").write_text((out / "timing.csv").read_text())
+    return out, files
 
 
 @pytest.mark.evolver
@@ -49,7 +52,7 @@ def test_fig4_trend_wet_lens_starts_higher(quick_figures):
 @pytest.mark.evolver
 def test_one_pool_records_the_time_of_each_figure(quick_figures):
     out, files = quick_figures
-    timing = pd.read_csv(out / "timing.csv").set_index("figure")
+    timing = pd.read_csv(out / "timing-first.csv").set_index("figure")
     assert out / "timing.csv" in files
     assert list(timing.index) == ["fig3", "fig4", "fig5", "fig6", "all"]
     # fig4 shares its dry and 0.01 runs with fig3: only its other two are its own jobs
