@@ -134,10 +134,14 @@ def command_line(binary: Path, script: str, datafile: str) -> list[str]:
     return [str(binary), "-x", "-f", script, datafile]
 
 
-#: Stall detection: once Evolver has printed STALL_WARMUP lines, a silence longer than
-#: max(STALL_MIN_S, STALL_FACTOR x the longest of the last STALL_WINDOW gaps between lines)
-#: ends it. Environment variables EVOLVER_WRAP_STALL_FACTOR / EVOLVER_WRAP_STALL_MIN_S
-#: override the defaults (e.g. on a cluster with slow nodes).
+#: Stall detection: once Evolver has printed STALL_WARMUP progress lines (time-series rows,
+#: prefix PROGRESS_PREFIX), a silence longer than max(STALL_MIN_S, STALL_FACTOR x the longest
+#: of the last STALL_WINDOW gaps between them) ends it. Only progress lines count: the
+#: script's echo at the start says nothing of the step rate, and the static minimisation
+#: before the first step (tens of seconds for a wet foam) is covered by timeout_s alone.
+#: Environment variables EVOLVER_WRAP_STALL_FACTOR / EVOLVER_WRAP_STALL_MIN_S override the
+#: defaults (e.g. on a cluster with slow nodes).
+PROGRESS_PREFIX = "TS "
 STALL_FACTOR = 50.0
 STALL_MIN_S = 60.0
 STALL_WARMUP = 5
@@ -168,7 +172,7 @@ def stall_settings() -> tuple[float, float]:
 
 
 class _Heartbeat:
-    """Times between output lines; says when a silence is a stall."""
+    """Times between progress lines; says when a silence is a stall."""
 
     def __init__(self, factor: float, min_s: float):
         self.factor, self.min_s = factor, min_s
@@ -243,7 +247,8 @@ def launch(binary: Path, datafile: str, script: str, cwd: Path, log_path: Path,
         assert proc.stdout is not None
         log = _open_log(log_path, append, stop)
         for line in proc.stdout:  # keep draining after a failure so Evolver never blocks
-            heartbeat.beat()
+            if line.startswith(PROGRESS_PREFIX):
+                heartbeat.beat()
             if log is not None and not write_error:
                 try:
                     log.write(line)
