@@ -378,6 +378,8 @@ def run(scene: Scene, out: str | Path, *, overwrite: bool = False, progress: boo
         "end": None,
         "status": "running",
     }
+    if os.environ.get("SLURM_JOB_ID"):  # run inside a SLURM job (sweep --slurm): which one
+        manifest["slurm_job_id"] = os.environ["SLURM_JOB_ID"]
     source = _warm_start_source(scene, Path(warm_start)) if warm_start is not None else None
     if out.exists() and any(p.name != LOCK_FILE for p in out.iterdir()) and not overwrite:
         prepare_directory(out, overwrite)  # refuses, before taking anything

@@ -250,6 +250,9 @@ def settings_from_args(args: argparse.Namespace, out: str) -> SlurmSettings | No
         return None
     if args.scheduler:
         raise SlurmSettingsError("--slurm and --scheduler: give one of them")
+    if getattr(args, "workers", None) is not None:
+        raise SlurmSettingsError("--workers does not apply with --slurm: the points run at "
+                                 "once are --slurm-jobs x --slurm-cores")
     sized = {k: getattr(args, f"slurm_{k}") for k in ("cores", "memory", "walltime", "jobs")
              if getattr(args, f"slurm_{k}") is not None}  # the rest: SlurmSettings' defaults
     return SlurmSettings(queue=args.slurm_queue, account=args.slurm_account, **sized,

@@ -174,7 +174,9 @@ def test_sweep_in_slurm_jobs(cli_sweep, slurm_cluster, slurm_sweep, tmp_path):
     facts = list(client.run(_worker_facts).values())
     assert list(table["status"]) == ["t_max", "t_max"] and not table["cached"].any()
     for run_dir in table["run_dir"]:  # run by the workers in the jobs
-        assert Run(run_dir).manifest["wrapper_pid"] in {f["pid"] for f in facts}
+        manifest = Run(run_dir).manifest
+        assert manifest["wrapper_pid"] in {f["pid"] for f in facts}
+        assert manifest["slurm_job_id"] in {f["job"] for f in facts}  # which job ran it
     assert read_json(out / "sweep.json")["execution"]["cluster"] == "SLURMCluster"
     # the same numbers as a run in this process
     ref = run(BASE.with_overrides({"drive.velocity": 1.0}), tmp_path / "ref",

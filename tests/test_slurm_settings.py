@@ -44,6 +44,7 @@ def test_jobs_for_the_points_to_run():
     (["--slurm", "--scheduler", "tcp://127.0.0.1:1"], "--slurm and --scheduler"),
     (["--slurm", "--slurm-walltime", "00:30:00"], "numerics.timeout_s"),
     (["--slurm", "--slurm-jobs", "0"], "--slurm-jobs"),
+    (["--slurm", "--workers", "4"], "--workers does not apply with --slurm"),
 ])
 def test_cli_refuses_before_submitting(args, message, tmp_path, capsys):
     out = tmp_path / "sw"
