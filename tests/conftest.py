@@ -105,7 +105,9 @@ def static_run(tmp_path_factory):
     return run(Scene(drive=None), tmp_path_factory.mktemp("static") / "run", progress=False)
 
 
-@pytest.fixture(scope="session", params=["paper", "fast"])
+# the paper's protocol (explicit, fine: about a minute) only with -m slow; the default
+# suite checks the default protocol
+@pytest.fixture(scope="session", params=[pytest.param("paper", marks=pytest.mark.slow), "fast"])
 def steady_run(request, tmp_path_factory):
     """The paper's dry lens driven at V_d = 2 from rest to its steady state, once with the
     paper's protocol and once with the default (fast) one: every test of it checks both."""

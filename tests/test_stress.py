@@ -10,7 +10,10 @@ critical velocity, tiny and large borders, both ends of the contact-angle range,
 and very coarse segments, a long run.
 
 All default cases run in one module fixture, two Evolver processes at a time. Cases marked
-slow (the same categories to longer times) run with ``pytest -m slow``.
+slow run with ``pytest -m slow``: the same categories to longer times, and the explicit
+scheme's steady and detaching runs near the critical velocity (the default suite keeps the
+explicit scheme's creep at 0.99 V_c, dry and wet, and the default protocol's steady and
+detaching runs near V_c, the fast_* cases).
 
 Regenerate the table of docs/stability.md (every case, slow ones too):
 ``.venv/bin/python tests/test_stress.py --out /tmp/stress --table docs/stability_table.md``.
@@ -72,18 +75,21 @@ def _v(v: float, t_max: float) -> dict[str, Any]:
 
 CASES = [
     # ---- near and above the critical velocity
-    _case("dry_0.95Vc", "steady; height vs theory", COARSE, _v(0.95 * VC_DRY, 4.0)),
+    _case("dry_0.95Vc", "steady; height vs theory", COARSE, _v(0.95 * VC_DRY, 4.0),
+          slow=True),
     _case("dry_0.99Vc", "at the fold: slow creep, t_max", COARSE, _v(0.99 * VC_DRY, 3.0)),
-    _case("dry_1.05Vc", "detached", COARSE, _v(1.05 * VC_DRY, 4.0)),
+    _case("dry_1.05Vc", "detached", COARSE, _v(1.05 * VC_DRY, 4.0), slow=True),
     _case("wet_0.95Vc", "steady", COARSE, WET, _v(0.95 * VC_WET, 5.0), slow=True),
     _case("wet_0.99Vc", "at the fold: slow creep, t_max", COARSE, WET, _v(0.99 * VC_WET, 2.0)),
     _case("wet_1.05Vc", "detached: bulk border meets the downstream wall border", COARSE, WET,
-          _v(1.05 * VC_WET, 6.0)),
+          _v(1.05 * VC_WET, 6.0), slow=True),
     # ---- extreme but legal scenes
     _case("small_lens_0.95Vc", "A_b 0.074 (paper's smallest), steady", COARSE,
-          {"lens.area": 0.074}, _v(0.95 * theory.critical_velocity(0.074).velocity, 4.0)),
+          {"lens.area": 0.074}, _v(0.95 * theory.critical_velocity(0.074).velocity, 4.0),
+          slow=True),
     _case("large_lens_0.95Vc", "A_b 0.295 (paper's largest), steady", COARSE,
-          {"lens.area": 0.295}, _v(0.95 * theory.critical_velocity(0.295).velocity, 4.0)),
+          {"lens.area": 0.295}, _v(0.95 * theory.critical_velocity(0.295).velocity, 4.0),
+          slow=True),
     _case("tiny_borders", "A_PB/A_b 0.001 (segments <= r pi/6 = 0.0187)", WET,
           {"plateau_borders.area_ratio": 0.001, **PAPER, "numerics.segment_min": 0.006,
            "numerics.segment_max": 0.018, "numerics.dt": 1.6e-5}, _v(2.0, 0.3)),
@@ -211,8 +217,9 @@ def _common(s: dict[str, Any]) -> None:
 
 
 @pytest.mark.evolver
-def test_dry_below_critical_is_steady_at_the_theory_height(matrix):
-    s = matrix["dry_0.95Vc"]
+@pytest.mark.slow
+def test_dry_below_critical_is_steady_at_the_theory_height(slow_matrix):
+    s = slow_matrix["dry_0.95Vc"]
     _common(s)
     assert s["status"] == "steady" and s["t_end"] < 4.0, s
     # compare in velocity (near the fold dh/dV is steep): the theory's V at the simulated
@@ -237,8 +244,9 @@ def test_dry_at_the_fold_creeps_without_detaching(matrix):
 
 
 @pytest.mark.evolver
-def test_dry_above_critical_detaches_with_the_time_recorded(matrix):
-    s = matrix["dry_1.05Vc"]
+@pytest.mark.slow
+def test_dry_above_critical_detaches_with_the_time_recorded(slow_matrix):
+    s = slow_matrix["dry_1.05Vc"]
     _common(s)
     assert s["status"] == "detached", s
     assert 1.5 < s["t_detached"] < 3.5 and s["t_detached"] == s["t_end"], s  # measured 2.485
@@ -273,8 +281,9 @@ def test_wet_at_the_fold_creeps_without_detaching(matrix):
 
 
 @pytest.mark.evolver
-def test_wet_above_critical_detaches_when_the_borders_meet(matrix):
-    s = matrix["wet_1.05Vc"]
+@pytest.mark.slow
+def test_wet_above_critical_detaches_when_the_borders_meet(slow_matrix):
+    s = slow_matrix["wet_1.05Vc"]
     _common(s)
     assert s["status"] == "detached", s
     assert 2.0 < s["t_detached"] < 4.5, s  # measured 3.25 at V_d = 2.82
@@ -313,10 +322,12 @@ def test_default_protocol_near_and_above_critical(matrix):
 
 
 @pytest.mark.evolver
+@pytest.mark.slow
 @pytest.mark.parametrize("name,area", [("small_lens_0.95Vc", 0.074),
                                        ("large_lens_0.95Vc", 0.295)])
-def test_smallest_and_largest_lens_are_steady_near_their_critical_velocity(matrix, name, area):
-    s = matrix[name]
+def test_smallest_and_largest_lens_are_steady_near_their_critical_velocity(slow_matrix, name,
+                                                                           area):
+    s = slow_matrix[name]
     _common(s)
     assert s["status"] == "steady", s
     v_star = theory_velocity_at_height(area, s["height"])
