@@ -67,17 +67,26 @@ def run_mesh(factor: float, runs: Path, reuse: bool) -> dict[str, Any]:
         if out.exists():
             shutil.rmtree(out)
         r = run(scene, out, progress=False)
-    ts = r.timeseries
-    t_end = float(ts["t"].iloc[-1])
-    means = {q: [] for q in QUANTITIES}
-    for k in range(6, 0, -1):  # the last six windows, oldest first
-        w = ts[(ts["t"] > t_end - k * WINDOW + 1e-9) & (ts["t"] <= t_end - (k - 1) * WINDOW + 1e-9)]
-        for q in QUANTITIES:
-            means[q].append(float(w[q].mean()))
     row = {"factor": factor, "segment_min": scene.numerics.segment_min,
            "dt": scene.numerics.dt, "status": r.summary["status"], "t_end": r.summary["t_end"],
            "cpu_s": r.summary["cpu_s"], "lens_area_drift": r.summary["lens_area_drift"],
            "border_area_drift": r.summary.get("border_area_drift")}
+    row.update(steady_values(r))
+    return row
+
+
+def steady_values(r: Run, window: float = WINDOW) -> dict[str, float]:
+    """Each quantity's steady value from a run to a fixed time: the Aitken limit of its last
+    three window means, the last window's mean, and the transient's uncertainty (the change
+    of the Aitken limit from the three windows before)."""
+    ts = r.timeseries
+    t_end = float(ts["t"].iloc[-1])
+    means: dict[str, list[float]] = {q: [] for q in QUANTITIES}
+    for k in range(6, 0, -1):  # the last six windows, oldest first
+        w = ts[(ts["t"] > t_end - k * window + 1e-9) & (ts["t"] <= t_end - (k - 1) * window + 1e-9)]
+        for q in QUANTITIES:
+            means[q].append(float(w[q].mean()))
+    row: dict[str, float] = {}
     for q in QUANTITIES:
         m = means[q]
         row[q] = aitken_limit(*m[3:6])
@@ -86,13 +95,15 @@ def run_mesh(factor: float, runs: Path, reuse: bool) -> dict[str, Any]:
     return row
 
 
-def richardson(v2: float, v1: float, v05: float, transient: float) -> dict[str, Any]:
-    """Reference value, observed order and error estimate from meshes f = 2, 1, 0.5."""
+def richardson(v2: float, v1: float, v05: float, transient: float,
+               ratio: float = 2.0) -> dict[str, Any]:
+    """Reference value, observed order and error estimate from meshes f = 2, 1, 0.5 (or any
+    three meshes with a constant refinement ratio ``ratio``: f = ratio^2, ratio, 1)."""
     d1, d2 = v2 - v1, v1 - v05
-    p = math.log2(d1 / d2) if d1 * d2 > 0 else None
+    p = math.log(d1 / d2) / math.log(ratio) if d1 * d2 > 0 else None
     q = 2.0 if p is None else min(max(p, 1.0), 3.0)
-    ref = v05 + (v05 - v1) / (2**q - 1)
-    ref2 = v05 + (v05 - v1) / 3
+    ref = v05 + (v05 - v1) / (ratio**q - 1)
+    ref2 = v05 + (v05 - v1) / (ratio**2 - 1)
     err = max(abs(ref - v05), abs(ref - ref2)) + transient
     return {"value": ref, "error": err, "relative_error": err / abs(ref),
             "observed_order": p, "order_used": q}
