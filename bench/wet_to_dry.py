@@ -55,6 +55,7 @@ from evolver_wrap.theory import steady_lens
 RATIOS = (0.01, 0.005, 0.002, 0.001, 0.0005, 0.0002)
 REFINE = math.sqrt(2.0)  #: refinement ratio between successive meshes
 FACTORS = (2.0, REFINE, 1.0)
+ALL_FACTORS = (*FACTORS, 1.0 / REFINE)  #: looked for in --runs when tabulating
 T_MAX = 2.4
 DT_MARGIN = 0.95  #: dt at this fraction of the radius mesh's limit
 AREA, VELOCITY = WET_STANDARD["lens.area"], WET_STANDARD["drive.velocity"]
@@ -110,6 +111,25 @@ def run_point(area_ratio: float, factor: float, runs: Path, t_max: float,
     return row
 
 
+WALL_FILMS = {"spanning": -1, "upstream": 0, "downstream": -1}  #: film -> index of its wall end
+
+
+def wall_tilt(r: Run) -> dict[str, float]:
+    """Angle (degrees) between each wall film's end tangent at its wall-border apex and the
+    wall normal, in the final state: 0 is the dry model's 90 degree contact. The tangent is
+    that of the parabola through the film's last three points (second order)."""
+    out = {}
+    for name, end in WALL_FILMS.items():
+        p = np.asarray(r.film(name), float)
+        p = p[::-1] if end == 0 else p
+        a, b, c = p[-3], p[-2], p[-1]
+        # quadratic through a, b, c in a chord-length parameter: tangent at c
+        s1, s2 = np.linalg.norm(b - a), np.linalg.norm(c - b)
+        t = (c - b) / s2 * (1 + s2 / (s1 + s2)) - (b - a) / s1 * (s2 / (s1 + s2))
+        out[name] = math.degrees(math.atan2(t[0], abs(t[1])))
+    return out
+
+
 def standard_meshes() -> list[dict[str, Any]]:
     """A_PB/A_b 0.01 from the stored wet reference (meshes f = 2, 1, 0.5; radius mesh = fixed
     there, s = 1)."""
@@ -125,17 +145,45 @@ def standard_meshes() -> list[dict[str, Any]]:
     return rows
 
 
+#: observed orders outside this range mean the three meshes are not in the asymptotic range
+ASYMPTOTIC = (1.0, 4.0)
+
+
 def converge(meshes: list[dict[str, Any]]) -> dict[str, Any] | None:
-    """Richardson over the three meshes of one area ratio (None if fewer are done)."""
+    """Richardson over the three finest meshes of one area ratio (None if fewer are done).
+
+    Where the observed order is undefined (the changes differ in sign) or outside
+    ASYMPTOTIC, nothing is extrapolated: the value is the finest mesh's, its error the largest
+    mesh-to-mesh change of the three (+ the transient); ``asymptotic`` says which rule held.
+    With a fourth mesh, the orders of the coarser three are kept too (``order_coarser``)."""
     if len(meshes) < 3:
         return None
-    m = sorted(meshes, key=lambda x: -x["factor"])[-3:]
+    alls = sorted(meshes, key=lambda x: -x["factor"])
+    m = alls[-3:]
     ratio = m[0]["factor"] / m[1]["factor"]
     out: dict[str, Any] = {"area_ratio": m[0]["area_ratio"], "r": m[0]["r"],
                            "factors": [x["factor"] for x in m],
                            "cpu_s": sum(x["cpu_s"] for x in meshes)}
     for q in QUANTITIES:
-        out[q] = richardson(m[0][q], m[1][q], m[2][q], m[2][f"{q}_transient"], ratio=ratio)
+        rich = richardson(m[0][q], m[1][q], m[2][q], m[2][f"{q}_transient"], ratio=ratio)
+        p = rich["observed_order"]
+        rich["asymptotic"] = p is not None and ASYMPTOTIC[0] <= p <= ASYMPTOTIC[1]
+        if not rich["asymptotic"]:
+            err = max(abs(m[2][q] - m[1][q]), abs(m[1][q] - m[0][q])) \
+                + m[2][f"{q}_transient"]
+            rich.update({"value": m[2][q], "error": err, "relative_error": err / abs(m[2][q]),
+                         "order_used": None})
+        if len(alls) >= 4:
+            c = alls[-4:-1]
+            rich["order_coarser"] = richardson(c[0][q], c[1][q], c[2][q], 0.0,
+                                               ratio=c[0]["factor"] / c[1]["factor"]
+                                               )["observed_order"]
+        out[q] = rich
+    for name in WALL_FILMS:  # finest mesh's wall tilt, and its change from the mesh before
+        key = f"tilt_{name}_deg"
+        if key in m[2]:
+            out[key] = m[2][key]
+            out[f"{key}_mesh_change"] = abs(m[2][key] - m[1][key])
     return out
 
 
@@ -233,6 +281,15 @@ def write_tables(converged: list[dict[str, Any]], meshes: list[dict[str, Any]],
                      + f" | {orders} | {c['cpu_s']:.0f} |")
     lines.append(f"| dry theory | 0 | {dry['height']:.5f} | {dry['drive_pressure']:.5f} | "
                  f"{dry['phi']:.5f} | | |")
+    lines += ["", "Wall films' tilt from the wall normal at their wall-border apex (degrees, "
+              "finest mesh; the dry model's is 0; ± the change from the mesh before):", "",
+              "| A_PB/A_b | r | " + " | ".join(WALL_FILMS) + " |",
+              "|---|---|" + "---|" * len(WALL_FILMS)]
+    for c in converged:
+        if f"tilt_{next(iter(WALL_FILMS))}_deg" in c:
+            lines.append(f"| {c['area_ratio']:g} | {c['r']:.4f} | " + " | ".join(
+                f"{c[f'tilt_{n}_deg']:+.3f} ± {c[f'tilt_{n}_deg_mesh_change']:.3f}"
+                for n in WALL_FILMS) + " |")
     lines += ["", "Per mesh (value = Aitken limit of the last three window means):", "",
               "| A_PB/A_b | f | border segment_min | dt | h | P_d | phi | CPU s |",
               "|---|---|---|---|---|---|---|---|"]
@@ -292,6 +349,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--ratios", type=float, nargs="+", default=list(RATIOS))
     ap.add_argument("--runs", type=Path, default=Path("runs/bench_wet_to_dry"))
     ap.add_argument("--t-max", type=float, default=T_MAX)
+    ap.add_argument("--factors", type=float, nargs="+", default=list(FACTORS),
+                    help="mesh factors to run (a fourth, e.g. 0.7071, refines the sequence)")
     ap.add_argument("--reuse", action="store_true", help="only the runs already in --runs")
     ap.add_argument("--run-standard", action="store_true",
                     help="run A_PB/A_b 0.01 too (default: wet_reference.json's meshes)")
@@ -299,25 +358,22 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = ap.parse_args(argv)
     args.runs.mkdir(parents=True, exist_ok=True)
     load0 = os.getloadavg()[0]
-    by_ratio: dict[float, list[dict[str, Any]]] = {}
     for a in args.ratios:
         if a == 0.01 and not args.run_standard:
-            by_ratio[a] = standard_meshes()
             continue
-        for f in FACTORS:
+        for f in args.factors:
             row = run_point(a, f, args.runs, args.t_max, args.reuse)
-            if row is None:
-                continue
-            by_ratio.setdefault(a, []).append(row)
-            print(f"A_PB/A_b {a:g} f {f:.3g}: " + ", ".join(
-                f"{q} {row[q]:.7f}" for q in QUANTITIES) + f", cpu {row['cpu_s']:.1f} s",
-                flush=True)
-    # every finished run of the other ratios too, so the tables always hold all there is
+            if row is not None:
+                print(f"A_PB/A_b {a:g} f {f:.3g}: " + ", ".join(
+                    f"{q} {row[q]:.7f}" for q in QUANTITIES) + f", cpu {row['cpu_s']:.1f} s",
+                    flush=True)
+    # the tables hold every finished run there is, of every area ratio
+    factors = sorted(set(ALL_FACTORS) | set(args.factors), reverse=True)
+    by_ratio: dict[float, list[dict[str, Any]]] = {}
     for a in RATIOS:
-        if a not in by_ratio and a != 0.01:
-            rows = [x for f in FACTORS if (x := run_point(a, f, args.runs, args.t_max, True))]
-            if rows:
-                by_ratio[a] = rows
+        rows = [x for f in factors if (x := run_point(a, f, args.runs, args.t_max, True))]
+        if len(rows) >= 3 or (rows and a != 0.01):
+            by_ratio[a] = rows
     if 0.01 not in by_ratio:
         by_ratio[0.01] = standard_meshes()
     dry = dry_theory()
