@@ -108,6 +108,7 @@ def run_point(area_ratio: float, factor: float, runs: Path, t_max: float,
            "cpu_s": r.summary["cpu_s"], "lens_area_drift": r.summary["lens_area_drift"],
            "border_area_drift": r.summary.get("border_area_drift"), "source": str(out)}
     row.update(steady_values(r))
+    row.update({f"tilt_{k}_deg": v for k, v in wall_tilt(r).items()})
     return row
 
 
@@ -204,6 +205,10 @@ def _quadratic(r: np.ndarray, a: float, b: float, c: float) -> np.ndarray:
     return a + b * r + c * r**2
 
 
+def _linear_quadratic(r: np.ndarray, b: float, c: float) -> np.ndarray:
+    return b * r + c * r**2
+
+
 def _rlogr(r: np.ndarray, a: float, b: float, c: float) -> np.ndarray:
     return a + b * r + c * r * np.log(r)
 
@@ -213,6 +218,7 @@ MODELS: dict[str, tuple[Callable[..., np.ndarray], list[float], int | None]] = {
     "b r^p": (_power, [1.0, 1.0], None),
     "a + b r^p": (_offset_power, [0.0, 1.0, 1.0], 0),
     "a + b r": (_linear, [0.0, 1.0], 0),
+    "b r + c r^2": (_linear_quadratic, [1.0, 0.0], None),
     "a + b r + c r^2": (_quadratic, [0.0, 1.0, 0.0], 0),
     "a + b r + c r log r": (_rlogr, [0.0, 1.0, 0.0], 0),
 }
@@ -248,6 +254,23 @@ def fit_law(r: np.ndarray, y: np.ndarray, err: np.ndarray) -> dict[str, dict[str
     return out
 
 
+def local_exponents(converged: list[dict[str, Any]], dry: dict[str, float]
+                    ) -> dict[str, list[dict[str, float]]]:
+    """d log|v - dry| / d log r between neighbouring radii, with the error propagated from
+    the two values' errors: the law's exponent as r -> 0 is where these go."""
+    out: dict[str, list[dict[str, float]]] = {}
+    cs = sorted(converged, key=lambda c: -c["r"])
+    for q in QUANTITIES:
+        rows = []
+        for a, b in zip(cs, cs[1:], strict=False):
+            ya, yb = abs(a[q]["value"] - dry[q]), abs(b[q]["value"] - dry[q])
+            lr = math.log(a["r"] / b["r"])
+            rows.append({"r_pair": [a["r"], b["r"]], "exponent": math.log(ya / yb) / lr,
+                         "error": math.hypot(a[q]["error"] / ya, b[q]["error"] / yb) / lr})
+        out[q] = rows
+    return out
+
+
 def dry_theory() -> dict[str, float]:
     st = steady_lens(AREA, VELOCITY)
     return {"height": st.height, "drive_pressure": st.drive_pressure, "phi": st.phi}
@@ -255,7 +278,8 @@ def dry_theory() -> dict[str, float]:
 
 # ------------------------------------------------------------------ output
 def write_tables(converged: list[dict[str, Any]], meshes: list[dict[str, Any]],
-                 fits: dict[str, Any], dry: dict[str, float], out_dir: Path) -> str:
+                 fits: dict[str, Any], dry: dict[str, float], out_dir: Path,
+                 exponents: dict[str, list[dict[str, float]]]) -> str:
     import pandas as pd
     rows = []
     for c in converged:
@@ -297,6 +321,15 @@ def write_tables(converged: list[dict[str, Any]], meshes: list[dict[str, Any]],
         lines.append(f"| {m['area_ratio']:g} | {m['factor']:.3g} | {m['border_segment_min']:.2e} "
                      f"| {m['dt']:.2e} | {m['height']:.6f} | {m['drive_pressure']:.6f} | "
                      f"{m['phi']:.6f} | {m['cpu_s']:.1f} |")
+    if exponents:
+        cs = sorted(converged, key=lambda c: -c["r"])
+        lines += ["", "Local exponents d log|v - dry| / d log r between neighbouring radii:", "",
+                  "| r pair | " + " | ".join(LABELS[q] for q in QUANTITIES) + " |",
+                  "|---|" + "---|" * len(QUANTITIES)]
+        for k in range(len(cs) - 1):
+            lines.append(f"| {cs[k]['r']:.4f} - {cs[k + 1]['r']:.4f} | " + " | ".join(
+                f"{exponents[q][k]['exponent']:.3f} ± {exponents[q][k]['error']:.3f}"
+                for q in QUANTITIES) + " |")
     if fits:
         lines += ["", "Fits of value - dry against r (weighted; limit = the fit's value at "
                   "r = 0 relative to the dry value):", "",
@@ -333,6 +366,10 @@ def plot(converged: list[dict[str, Any]], fits: dict[str, Any], dry: dict[str, f
             b, p = f["params"]
             ax.plot(rr, abs(b) * rr**p / dry[q], "-", color=color, lw=0.8,
                     label=f"{LABELS[q]}: b r^{p:.2f}")
+        f = fits.get(q, {}).get("b r + c r^2")
+        if f and "params" in f:
+            ax.plot(rr, np.abs(_linear_quadratic(rr, *f["params"])) / dry[q], ":", color=color,
+                    lw=1.0, label=f"{LABELS[q]}: b r + c r^2")
     ax.set_xscale("log")
     ax.set_yscale("log")
     ax.set_xlabel("border radius r")
@@ -386,7 +423,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             y = np.array([c[q]["value"] - dry[q] for c in converged])
             e = np.array([c[q]["error"] for c in converged])
             fits[q] = fit_law(r, y, e)
-    text = write_tables(converged, meshes, fits, dry, RESULTS)
+    exponents = local_exponents(converged, dry) if len(converged) >= 2 else {}
+    text = write_tables(converged, meshes, fits, dry, RESULTS, exponents)
     if converged:
         plot(converged, fits, dry, RESULTS / "wet_to_dry.png")
     data = {
@@ -407,6 +445,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         "converged": converged,
         "meshes": meshes,
         "fits": fits,
+        "local_exponents": exponents,
     }
     atomic_write_text(args.out, json.dumps(data, indent=2, allow_nan=False) + "\n")
     print(text)
