@@ -13,9 +13,12 @@ means (``bench/wet_reference.py``'s ``steady_values``), extrapolated over the me
 case: its values are ``evolver_wrap/data/wet_reference.json`` unless it is run here too.
 
 Then, for each of h, P_d and phi, fits of the converged values against the border radius r
-(weighted by their errors): v - dry = b r^p (limit = dry theory by construction), v = a + b r^p,
-a + b r, a + b r + c r^2, a + b r + c r log r; the r -> 0 limit a with its standard error, and
-each fit's reduced chi^2 (chosen by it), against ``evolver_wrap.theory.steady_lens(0.205, 2)``.
+(weighted by their errors) of v - dry: b r^p and b r + c r^2 (limit = the dry theory by
+construction), a + b r^p, a + b r, a + b r + c r^2 (+ d r^3), a + b r + c r log r (limit a, with
+its standard error); each fit's reduced chi^2 (chosen by it); and the local exponents
+d log|v - dry| / d log r between neighbouring radii. Dry: ``evolver_wrap.theory.steady_lens(0.205,
+2)`` (``evolver-wrap theory --area 0.205 --velocity 2``). Also the wall films' tilt at their
+wall-border apex (0 = the dry model's 90 degree contact), per run.
 
 Every finished run is kept in ``--runs`` (a run directory with summary.json whose scene matches
 is reused, so a stopped bench loses at most the run in progress). ONE Evolver at a time.
@@ -209,6 +212,10 @@ def _linear_quadratic(r: np.ndarray, b: float, c: float) -> np.ndarray:
     return b * r + c * r**2
 
 
+def _cubic(r: np.ndarray, a: float, b: float, c: float, d: float) -> np.ndarray:
+    return a + b * r + c * r**2 + d * r**3
+
+
 def _rlogr(r: np.ndarray, a: float, b: float, c: float) -> np.ndarray:
     return a + b * r + c * r * np.log(r)
 
@@ -220,6 +227,7 @@ MODELS: dict[str, tuple[Callable[..., np.ndarray], list[float], int | None]] = {
     "a + b r": (_linear, [0.0, 1.0], 0),
     "b r + c r^2": (_linear_quadratic, [1.0, 0.0], None),
     "a + b r + c r^2": (_quadratic, [0.0, 1.0, 0.0], 0),
+    "a + b r + c r^2 + d r^3": (_cubic, [0.0, 1.0, 0.0, 0.0], 0),
     "a + b r + c r log r": (_rlogr, [0.0, 1.0, 0.0], 0),
 }
 
@@ -279,7 +287,8 @@ def dry_theory() -> dict[str, float]:
 # ------------------------------------------------------------------ output
 def write_tables(converged: list[dict[str, Any]], meshes: list[dict[str, Any]],
                  fits: dict[str, Any], dry: dict[str, float], out_dir: Path,
-                 exponents: dict[str, list[dict[str, float]]]) -> str:
+                 exponents: dict[str, list[dict[str, float]]], small: dict[str, Any],
+                 chosen: dict[str, str]) -> str:
     import pandas as pd
     rows = []
     for c in converged:
@@ -330,20 +339,25 @@ def write_tables(converged: list[dict[str, Any]], meshes: list[dict[str, Any]],
             lines.append(f"| {cs[k]['r']:.4f} - {cs[k + 1]['r']:.4f} | " + " | ".join(
                 f"{exponents[q][k]['exponent']:.3f} ± {exponents[q][k]['error']:.3f}"
                 for q in QUANTITIES) + " |")
-    if fits:
-        lines += ["", "Fits of value - dry against r (weighted; limit = the fit's value at "
-                  "r = 0 relative to the dry value):", "",
+    for title, table in (("all radii", fits), ("the smallest four radii", small)):
+        if not table:
+            continue
+        lines += ["", f"Fits of value - dry against r, {title} (weighted; limit = the fit's "
+                  "value at r = 0 relative to the dry value; * = chosen: the fewest parameters "
+                  "with reduced chi^2 <= 1):", "",
                   "| quantity | model | parameters | reduced chi^2 | limit - dry (rel.) |",
                   "|---|---|---|---|---|"]
         for q in QUANTITIES:
-            for name, f in fits[q].items():
+            for name, f in table[q].items():
                 if "failed" in f:
                     lines.append(f"| {LABELS[q]} | {name} | failed | | |")
                     continue
                 ps = ", ".join(f"{v:.4g} ± {e:.2g}" for v, e in zip(f["params"], f["errors"],
                                                                        strict=True))
                 lim = f"{100 * f['limit'] / dry[q]:+.3f} ± {100 * f['limit_error'] / dry[q]:.3f} %"
-                lines.append(f"| {LABELS[q]} | {name} | {ps} | {f['reduced_chi2']:.3g} | {lim} |")
+                mark = " *" if table is fits and chosen.get(q) == name else ""
+                lines.append(f"| {LABELS[q]} | {name}{mark} | {ps} | {f['reduced_chi2']:.3g} "
+                             f"| {lim} |")
     text = "\n".join(lines) + "\n"
     atomic_write_text(out_dir / "wet_to_dry.md", text)
     return text
@@ -423,8 +437,21 @@ def main(argv: Sequence[str] | None = None) -> int:
             y = np.array([c[q]["value"] - dry[q] for c in converged])
             e = np.array([c[q]["error"] for c in converged])
             fits[q] = fit_law(r, y, e)
+    # the law: of the fits with a free limit, the one with the smallest reduced chi^2
+    # (parsimony: the fewest parameters with reduced chi^2 <= 1, then the smallest chi^2)
+    chosen = {q: min((n for n, f in fits[q].items() if "params" in f and MODELS[n][2] is not None),
+                     key=lambda n: (fits[q][n]["reduced_chi2"] > 1, len(MODELS[n][1]),
+                                    fits[q][n]["reduced_chi2"])) for q in fits}
+    # the same fits on the smallest four radii only (how much the larger borders steer them)
+    small: dict[str, Any] = {}
+    cs = sorted(converged, key=lambda c: c["r"])[:4]
+    if len(cs) == 4:
+        r4 = np.array([c["r"] for c in cs])
+        for q in QUANTITIES:
+            small[q] = fit_law(r4, np.array([c[q]["value"] - dry[q] for c in cs]),
+                               np.array([c[q]["error"] for c in cs]))
     exponents = local_exponents(converged, dry) if len(converged) >= 2 else {}
-    text = write_tables(converged, meshes, fits, dry, RESULTS, exponents)
+    text = write_tables(converged, meshes, fits, dry, RESULTS, exponents, small, chosen)
     if converged:
         plot(converged, fits, dry, RESULTS / "wet_to_dry.png")
     data = {
@@ -445,6 +472,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         "converged": converged,
         "meshes": meshes,
         "fits": fits,
+        "chosen_fit": chosen,
+        "fits_smallest_four": small,
+        "limit": {q: {"model": n, "value": dry[q] + fits[q][n]["limit"],
+                      "error": fits[q][n]["limit_error"],
+                      "relative_to_dry": fits[q][n]["limit"] / dry[q]}
+                  for q, n in chosen.items()},
         "local_exponents": exponents,
     }
     atomic_write_text(args.out, json.dumps(data, indent=2, allow_nan=False) + "\n")
