@@ -58,7 +58,7 @@ from evolver_wrap.theory import steady_lens
 RATIOS = (0.01, 0.005, 0.002, 0.001, 0.0005, 0.0002)
 REFINE = math.sqrt(2.0)  #: refinement ratio between successive meshes
 FACTORS = (2.0, REFINE, 1.0)
-ALL_FACTORS = (*FACTORS, 1.0 / REFINE)  #: looked for in --runs when tabulating
+ALL_FACTORS = (*FACTORS, REFINE / 2)  #: looked for in --runs when tabulating (= --factors 0.7071)
 T_MAX = 2.4
 DT_MARGIN = 0.95  #: dt at this fraction of the radius mesh's limit
 AREA, VELOCITY = WET_STANDARD["lens.area"], WET_STANDARD["drive.velocity"]
@@ -401,7 +401,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--runs", type=Path, default=Path("runs/bench_wet_to_dry"))
     ap.add_argument("--t-max", type=float, default=T_MAX)
     ap.add_argument("--factors", type=float, nargs="+", default=list(FACTORS),
-                    help="mesh factors to run (a fourth, e.g. 0.7071, refines the sequence)")
+                    help="mesh factors to run (a fourth, 0.7071067811865476 = sqrt 2 / 2, "
+                    "refines the sequence)")
     ap.add_argument("--reuse", action="store_true", help="only the runs already in --runs")
     ap.add_argument("--run-standard", action="store_true",
                     help="run A_PB/A_b 0.01 too (default: wet_reference.json's meshes)")
@@ -423,13 +424,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     by_ratio: dict[float, list[dict[str, Any]]] = {}
     for a in RATIOS:
         rows = [x for f in factors if (x := run_point(a, f, args.runs, args.t_max, True))]
-        if len(rows) >= 3 or (rows and a != 0.01):
+        if rows:
             by_ratio[a] = rows
-    if 0.01 not in by_ratio:
-        by_ratio[0.01] = standard_meshes()
+    # A_PB/A_b 0.01: the values are the stored reference's (t = 3, f down to 0.5): its borders
+    # relax with a slower mode that the Aitken limit at t = 2.4 misses by up to 3e-4 (phi); runs
+    # of it here (--run-standard) give the wall tilts and are listed beside it
+    standard_runs = by_ratio.pop(0.01, [])
+    by_ratio[0.01] = standard_meshes()
     dry = dry_theory()
     converged = [c for a in sorted(by_ratio, reverse=True) if (c := converge(by_ratio[a]))]
-    meshes = [m for a in sorted(by_ratio, reverse=True) for m in by_ratio[a]]
+    if (tilts := converge(standard_runs)) is not None:
+        converged[0].update({k: v for k, v in tilts.items() if k.startswith("tilt_")})
+    meshes = [m for a in sorted(by_ratio, reverse=True) for m in by_ratio[a]] + standard_runs
     fits: dict[str, Any] = {}
     if len(converged) >= 3:
         r = np.array([c["r"] for c in converged])
@@ -442,6 +448,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     chosen = {q: min((n for n, f in fits[q].items() if "params" in f and MODELS[n][2] is not None),
                      key=lambda n: (fits[q][n]["reduced_chi2"] > 1, len(MODELS[n][1]),
                                     fits[q][n]["reduced_chi2"])) for q in fits}
+    # the limit: the chosen fit's, its error the larger of its standard error and the spread
+    # of the limits of every free-limit fit with reduced chi^2 <= 1 (the model's uncertainty)
+    limits: dict[str, Any] = {}
+    for q, n in chosen.items():
+        ok = [f["limit"] for m, f in fits[q].items() if "params" in f
+              and MODELS[m][2] is not None and f["reduced_chi2"] <= 1]
+        a = fits[q][n]["limit"]
+        err = max([fits[q][n]["limit_error"]] + [abs(x - a) for x in ok])
+        limits[q] = {"model": n, "value": dry[q] + a, "error": err,
+                     "relative_to_dry": a / dry[q], "relative_error": err / dry[q],
+                     "models_with_chi2_le_1": len(ok)}
     # the same fits on the smallest four radii only (how much the larger borders steer them)
     small: dict[str, Any] = {}
     cs = sorted(converged, key=lambda c: c["r"])[:4]
@@ -452,6 +469,13 @@ def main(argv: Sequence[str] | None = None) -> int:
                                np.array([c[q]["error"] for c in cs]))
     exponents = local_exponents(converged, dry) if len(converged) >= 2 else {}
     text = write_tables(converged, meshes, fits, dry, RESULTS, exponents, small, chosen)
+    text += "\nr -> 0 limit (chosen fit; error: the larger of its standard error and the spread " \
+        "of every free-limit fit with reduced chi^2 <= 1):\n\n" + "".join(
+            f"- {LABELS[q]}: {v['value']:.6f} ± {v['error']:.6f} (dry {dry[q]:.6f}: "
+            f"{100 * v['relative_to_dry']:+.3f} ± {100 * v['relative_error']:.3f} %, "
+            f"{v['model']})\n"
+            for q, v in limits.items())
+    atomic_write_text(RESULTS / "wet_to_dry.md", text)
     if converged:
         plot(converged, fits, dry, RESULTS / "wet_to_dry.png")
     data = {
@@ -474,10 +498,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         "fits": fits,
         "chosen_fit": chosen,
         "fits_smallest_four": small,
-        "limit": {q: {"model": n, "value": dry[q] + fits[q][n]["limit"],
-                      "error": fits[q][n]["limit_error"],
-                      "relative_to_dry": fits[q][n]["limit"] / dry[q]}
-                  for q, n in chosen.items()},
+        "limit": limits,
         "local_exponents": exponents,
     }
     atomic_write_text(args.out, json.dumps(data, indent=2, allow_nan=False) + "\n")
