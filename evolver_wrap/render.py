@@ -55,6 +55,11 @@ DYNAMIC_BLOCKS = ["curvature", "pressure", "sweep", "motion", "junction", "wall"
                   "steady", "guard", "stepper"]
 
 
+#: Scenes of at most this many regions solve their pressures by dense Gaussian elimination
+#: (pressure.cmd: cheaper for a handful of regions, and the lens's numbers stay today's);
+#: larger ones by the sparse (envelope) Cholesky factorisation, linear in the foam's length.
+DENSE_PRESSURE_MAX = 8
+
 TOPOLOGY_FILE = "topology.json"
 
 
@@ -163,6 +168,7 @@ def render(scene: Scene) -> Rendered:
         "border_scale": border_segment_scale(scene),
         "implicit": implicit,
         "implicit_max_points": IMPLICIT_MAX_POINTS,
+        "pressure_dense": len(mesh.bodies) <= DENSE_PRESSURE_MAX,
     }
     return Rendered(
         datafile=env.get_template("lens.fe.j2").render(**ctx),
