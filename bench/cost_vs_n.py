@@ -9,7 +9,9 @@ issue 13; ``sparse``: the envelope Cholesky every scene of more than
 and the first steps, not measured) and writes a dump at ``t0``; each repeat resumes a copy of
 it to ``t0 + interval``: cost = the resumed Evolver process's CPU seconds / interval. The two
 solves alternate run by run, so the machine's load hits them alike; medians over
-``--repeat`` runs. The slope of log(cost) against log(N) is fitted over the Ns measured.
+``--repeat`` runs. Reading the dump and starting Evolver is measured once per N and solve
+(a resume of two steps) and taken off each run's CPU. The slope of log(cost) against
+log(N) is fitted over the Ns measured.
 
     python bench/cost_vs_n.py                          # N = 25 50 100 200, 3 repeats
     python bench/cost_vs_n.py --sizes 25 50 --repeat 1 --interval 0.01
@@ -35,7 +37,7 @@ from evolver_wrap.scene import Scene
 
 HERE = Path(__file__).resolve().parent
 SOLVES = {"dense": 10**9, "sparse": render.DENSE_PRESSURE_MAX}
-SEED = 1
+SEED = 3  # (seeds 1 and 2 give a broken start at N = 25: see bench/README.md)
 POLYDISPERSITY = 0.2
 VELOCITY = 2.0
 
@@ -78,7 +80,9 @@ def measure(start_dir: Path, t1: float, work: Path) -> dict:
 
 
 def slope(ns: list[int], costs: list[float]) -> float:
-    """Least-squares slope of log(cost) against log(N)."""
+    """Least-squares slope of log(cost) against log(N) (nan for fewer than two Ns)."""
+    if len(ns) < 2:
+        return float("nan")
     return float(np.polyfit(np.log(ns), np.log(costs), 1)[0])
 
 
@@ -96,13 +100,16 @@ def main(argv: list[str] | None = None) -> int:
     rows = []
     for n in a.sizes:
         starts = {s: start(n, s, a.t0, a.runs) for s in a.solves}
+        dt = foam_scene(n, 1.0, 1.0).numerics.dt
+        overhead = {s: measure(starts[s], a.t0 + 2 * dt, a.runs / f"m_{s}_{n}")["cpu_s"]
+                    for s in a.solves}
         last: dict[str, np.ndarray] = {}
         for rep in range(a.repeat):
             for s in a.solves:
                 m = measure(starts[s], a.t0 + a.interval, a.runs / f"m_{s}_{n}")
                 last[s] = m.pop("pressures")
-                m.update(n=n, solve=s, repeat=rep,
-                         cost=m["cpu_s"] / (m["t_end"] - a.t0))
+                m.update(n=n, solve=s, repeat=rep, overhead_s=overhead[s],
+                         cost=(m["cpu_s"] - overhead[s]) / (m["t_end"] - a.t0 - 2 * dt))
                 rows.append(m)
                 print(f"N={n:4d} {s:6s} rep {rep}: {m['cpu_s']:8.2f} CPU s over "
                       f"t {a.t0:g}..{m['t_end']:g} ({m['status']}), {m['cost']:9.1f} CPU s "
@@ -134,7 +141,8 @@ def main(argv: list[str] | None = None) -> int:
         lines.append(f"100 bubbles, sparse: {med.loc[100, 'sparse'] / 60:.2f} CPU minutes per "
                      "unit of simulated time (target <= 10)")
     lines.append(f"(median of {a.repeat} runs each; interval {a.interval:g} from t0 = "
-                 f"{a.t0:g}; seed {SEED}, polydispersity {POLYDISPERSITY}, V_d {VELOCITY:g})")
+                 f"{a.t0:g}, less a two-step resume's CPU; seed {SEED}, polydispersity "
+                 f"{POLYDISPERSITY}, V_d {VELOCITY:g})")
     table = "\n".join(lines)
     print(table)
     atomic_write_text(a.out / "cost_vs_n.md", table + "\n")
