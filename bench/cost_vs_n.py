@@ -94,6 +94,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--interval", type=float, default=0.02, help="measured simulated time")
     ap.add_argument("--solves", nargs="+", default=list(SOLVES), choices=list(SOLVES))
     ap.add_argument("--out", type=Path, default=HERE / "results")
+    ap.add_argument("--keep", action="store_true",
+                    help="keep the other Ns of the existing cost_vs_n.csv in the table")
     ap.add_argument("--runs", type=Path, default=HERE.parent / "runs" / "cost_vs_n")
     a = ap.parse_args(argv)
     a.out.mkdir(parents=True, exist_ok=True)
@@ -121,8 +123,12 @@ def main(argv: list[str] | None = None) -> int:
                 r["pressure_rel_diff"] = rel
             print(f"N={n}: final bubble pressures, sparse against dense: {rel:.2e} "
                   "(largest difference / largest pressure)", flush=True)
-    df = pd.DataFrame(rows)
-    df.to_csv(a.out / "cost_vs_n.csv", index=False)
+        df = pd.DataFrame(rows)
+        if a.keep and (a.out / "cost_vs_n.csv").exists():  # the other Ns of an earlier call
+            old = pd.read_csv(a.out / "cost_vs_n.csv")
+            df = pd.concat([old[~old["n"].isin(df["n"].unique())], df], ignore_index=True)
+        df = df.sort_values(["n", "repeat", "solve"])
+        df.to_csv(a.out / "cost_vs_n.csv", index=False)   # after every N
     med = df.groupby(["solve", "n"])["cost"].median().unstack(0)
     lines = ["| N | vertices | " + " | ".join(f"{s} CPU s / unit time" for s in med.columns)
              + (" | dense / sparse |" if {"dense", "sparse"} <= set(med.columns) else " |"),
