@@ -96,11 +96,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", type=Path, default=HERE / "results")
     ap.add_argument("--keep", action="store_true",
                     help="keep the other Ns of the existing cost_vs_n.csv in the table")
+    ap.add_argument("--replot", action="store_true",
+                    help="no runs: the table and plot of the existing cost_vs_n.csv")
     ap.add_argument("--runs", type=Path, default=HERE.parent / "runs" / "cost_vs_n")
     a = ap.parse_args(argv)
     a.out.mkdir(parents=True, exist_ok=True)
     rows = []
-    for n in a.sizes:
+    for n in [] if a.replot else a.sizes:
         starts = {s: start(n, s, a.t0, a.runs) for s in a.solves}
         dt = foam_scene(n, 1.0, 1.0).numerics.dt
         overhead = {s: measure(starts[s], a.t0 + 2 * dt, a.runs / f"m_{s}_{n}")["cpu_s"]
@@ -110,7 +112,8 @@ def main(argv: list[str] | None = None) -> int:
             for s in a.solves:
                 m = measure(starts[s], a.t0 + a.interval, a.runs / f"m_{s}_{n}")
                 last[s] = m.pop("pressures")
-                m.update(n=n, solve=s, repeat=rep, overhead_s=overhead[s],
+                m.update(n=n, solve=s, repeat=rep, overhead_s=overhead[s], t0=a.t0,
+                         interval=a.interval,
                          cost=(m["cpu_s"] - overhead[s]) / (m["t_end"] - a.t0 - 2 * dt))
                 rows.append(m)
                 print(f"N={n:4d} {s:6s} rep {rep}: {m['cpu_s']:8.2f} CPU s over "
@@ -129,6 +132,7 @@ def main(argv: list[str] | None = None) -> int:
             df = pd.concat([old[~old["n"].isin(df["n"].unique())], df], ignore_index=True)
         df = df.sort_values(["n", "repeat", "solve"])
         df.to_csv(a.out / "cost_vs_n.csv", index=False)   # after every N
+    df = pd.read_csv(a.out / "cost_vs_n.csv")
     med = df.groupby(["solve", "n"])["cost"].median().unstack(0)
     lines = ["| N | vertices | " + " | ".join(f"{s} CPU s / unit time" for s in med.columns)
              + (" | dense / sparse |" if {"dense", "sparse"} <= set(med.columns) else " |"),
@@ -146,8 +150,9 @@ def main(argv: list[str] | None = None) -> int:
     if 100 in med.index and "sparse" in med.columns:
         lines.append(f"100 bubbles, sparse: {med.loc[100, 'sparse'] / 60:.2f} CPU minutes per "
                      "unit of simulated time (target <= 10)")
-    lines.append(f"(median of {a.repeat} runs each; interval {a.interval:g} from t0 = "
-                 f"{a.t0:g}, less a two-step resume's CPU; seed {SEED}, polydispersity "
+    reps = int(df.groupby(["solve", "n"]).size().min())
+    lines.append(f"(median of {reps} runs each; interval {df['interval'].iloc[0]:g} from t0 = "
+                 f"{df['t0'].iloc[0]:g}, less a two-step resume's CPU; seed {SEED}, polydispersity "
                  f"{POLYDISPERSITY}, V_d {VELOCITY:g})")
     table = "\n".join(lines)
     print(table)
