@@ -174,6 +174,8 @@ def plot(med: pd.DataFrame, slopes: dict[str, float], path: Path) -> None:
     ns = np.array(med.index, float)
     ref = med.iloc[0].min()
     ax.loglog(ns, ref * ns / ns[0], "k:", label="slope 1")
+    ax.set_xticks(ns, [str(int(n)) for n in ns])
+    ax.minorticks_off()
     ax.set_xlabel("bubbles N")
     ax.set_ylabel("CPU s per unit simulated time")
     ax.set_title("driven random foam, default numerics")
