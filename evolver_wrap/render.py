@@ -96,6 +96,7 @@ def effect_blocks(scene: Scene) -> list[str]:
     if scene.numerics.method == "implicit":
         blocks.insert(blocks.index("pressure"), "implicit")
     if rearranges(scene):
+        blocks.insert(blocks.index("stepper"), "wall_t1")
         blocks.insert(blocks.index("stepper"), "t1")
     return STATIC_BLOCKS + blocks
 
@@ -105,9 +106,13 @@ T1_KINDS = ("random", "polygons", "staircase")
 
 
 def rearranges(scene: Scene) -> bool:
-    """A driven dry foam of a kind that can rearrange (not the lens, not bamboo): the
-    scene's script gets the T1 block."""
-    return scene.dynamic and not scene.wet and scene.kind in T1_KINDS
+    """A driven dry foam of a kind that can rearrange (not bamboo; a lens only with
+    ``numerics.on_detach = "continue"``, whose spanning film leaves it by a wall T1): the
+    scene's script gets the T1 blocks (interior and at a boundary)."""
+    if not scene.dynamic or scene.wet:
+        return False
+    return scene.kind in T1_KINDS or (scene.kind == "lens"
+                                      and scene.numerics.on_detach == "continue")
 
 
 def build_mesh(scene: Scene) -> Mesh:

@@ -602,10 +602,11 @@ def _no_room(out: Path) -> bool:
 
 def _detach_fields(status: str, summary: dict[str, Any],
                    stream: _Stream | None) -> dict[str, Any]:
-    """``t_detached`` (and how) for a detached run: the time the detachment test fired."""
-    if status != "detached":
-        return {}
+    """``t_detached`` (and how) for a detached run: the time the detachment test fired
+    (also for a lens that went on past it, ``numerics.on_detach = "continue"``)."""
     d = stream.detach if stream else None
+    if status != "detached" and d is None:
+        return {}
     if d is None:  # a script without DETACH lines: the run stops at the test's report
         return {"t_detached": summary.get("t_end"), "detach_test": "leading_film_vanished"}
     return {"t_detached": d["t"], "detach_test": d["test"], "detach_gap": d["gap"],

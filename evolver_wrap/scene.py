@@ -26,7 +26,7 @@ TOML sections and keys::
     [numerics]  dt, segment_min, segment_max, precision ("d"|"ld"|"q"), t_max,
                 steady_tol, steady_window, report_interval, dump_interval,
                 area_feedback, detach_length, minimise_steps, junction_iterations,
-                timeout_s
+                timeout_s, t1_length, on_detach ("stop" | "continue")
 """
 
 from __future__ import annotations
@@ -52,6 +52,7 @@ CORNER_RULES = ("paper", "extrapolated")
 METHODS = ("explicit", "implicit")
 STEADY_RULES = ("window", "extrapolated")
 BORDER_MESHES = ("fixed", "radius")
+ON_DETACH = ("stop", "continue")
 #: Largest step of the implicit method: a point moves at most this fraction of the shortest
 #: segment per step (dt * max(V_d, 1) <= IMPLICIT_MOTION_COEFF * segment_min). With the fast
 #: preset that is V_d <= 8; measured at 0.58 (A_b 0.074 at 0.95 V_c = 5.8): steady, the
@@ -273,6 +274,10 @@ class Numerics:
     #: a film between two junctions shorter than this is swapped by a T1 (foams that can
     #: rearrange); 0 = segment_max
     t1_length: float = 0.0
+    #: what a lens does when it detaches (its leading film vanishes): "stop" (status
+    #: detached) or "continue" (dry only: the spanning film leaves the lens behind by a wall
+    #: T1 and the run goes on; t_detached is still recorded)
+    on_detach: str = "stop"
     #: the named protocol the values above started from (see PRESETS); keys set beside it
     #: in a scene file override the preset's
     preset: str = "fast"
@@ -346,6 +351,8 @@ class Scene:
         if self.wet:
             d["plateau_borders"] = dataclasses.asdict(self.plateau_borders)
         d["numerics"] = dataclasses.asdict(self.numerics)
+        if self.numerics.on_detach == "stop":  # the default: every older scene's hash kept
+            del d["numerics"]["on_detach"]
         return d
 
     @classmethod
@@ -547,6 +554,12 @@ class Scene:
         _choice("numerics.method", n.method, METHODS)
         _choice("numerics.steady_rule", n.steady_rule, STEADY_RULES)
         _choice("numerics.border_mesh", n.border_mesh, BORDER_MESHES)
+        _choice("numerics.on_detach", n.on_detach, ON_DETACH)
+        if n.on_detach == "continue" and self.wet:
+            raise SceneError("numerics.on_detach = 'continue' is for dry scenes only (a wet "
+                             "lens's bulk border would have to merge with its wall border, "
+                             "which is not written yet): allowed values for a wet scene are "
+                             "['stop']")
         _check("numerics.implicit_theta", n.implicit_theta, 0.5 <= n.implicit_theta <= 1,
                "in [0.5, 1] (0.5 Crank-Nicolson, 1 backward Euler)")
         if n.method == "implicit" and self.drive is not None:
