@@ -2,11 +2,19 @@
 ``evolver.log``, printed by the t1 block) as ``t1.csv``, and their number for the summary.
 
 A line ``T1 t kind x y film left_before right_before left_after right_after`` gives the
-time, the kind (``interior``: a film between two junctions swapped), the film's midpoint,
-its id, and the regions (body ids, 0 the downstream gas) on its left and right before and
-after. ``t1.csv`` adds the regions' names from ``topology.json`` (``bubble_7``, ...): the
-film keeps its id, the regions it separates change.
+time, the kind, the place, a film id and the regions (body ids, 0 the downstream gas; a
+boundary as -c, c its constraint) on its two sides before and after. ``t1.csv`` adds the
+regions' names from ``topology.json`` (``bubble_7``, ...; the walls ``wall_bottom`` (y = 0)
+and ``wall_top`` (y = H), another boundary ``boundary_<c>``). The kinds:
+
+* ``interior``: a film between two junctions swapped; it keeps its id, the regions it
+  separates change.
+* ``wall``: a T1 at a boundary. Either a junction reached it (the film, its id, from the
+  junction to the boundary vanished: before, its two regions; after, the region that now
+  touches the boundary between the two new contacts, and the boundary), or a region left it
+  (before, that region and the boundary; after, the new film's id and its two regions).
 """
+
 
 from __future__ import annotations
 
@@ -19,6 +27,8 @@ from .files import atomic_write_text
 from .topology import Topology
 
 T1_FILE = "t1.csv"
+#: Names of the boundary constraints (lens.fe.j2: 1 is y = 0, 2 is y = H).
+BOUNDARY_NAMES = {1: "wall_bottom", 2: "wall_top"}
 T1_COLUMNS = ["t", "kind", "x", "y", "film", "left_before", "right_before", "left_after",
               "right_after", "regions_before", "regions_after"]
 
@@ -28,6 +38,8 @@ def parse_t1_lines(lines: list[str], topo: Topology | None) -> tuple[list[dict[s
     names = {r.id: r.name for r in topo.regions} if topo is not None else {}
 
     def name(rid: int) -> str:
+        if rid < 0:
+            return BOUNDARY_NAMES.get(-rid, f"boundary_{-rid}")
         return names.get(rid, f"region_{rid}")
 
     rows, refused = [], 0

@@ -1,5 +1,7 @@
-"""T1s: what Evolver's t1_edgeswap does on this build (measured on a four-cell cross, real
-Evolver, under a second), which scenes render the t1 block, and the T1 log."""
+"""T1s: what Evolver's t1_edgeswap and delete + pop do on this build (measured on small
+fixtures, real Evolver, under a second each), which scenes render the T1 blocks, the T1 log,
+and (slow) T1s inside real runs: interior and at a wall in a staircase, the lens going on
+past its detachment."""
 
 from __future__ import annotations
 
@@ -96,6 +98,114 @@ def test_t1_edgeswap_facts_on_this_build(tmp_path):
     assert counts == [1, 1]
 
 
+WALL_PROBE = """
+procedure listall() {
+  foreach vertex vv do printf "V %d %.9f %.9f %d %d\\n", vv.id, vv.x, vv.y, vv.vkind,
+    vv.on_constraint 1;
+  foreach edge ee do {
+    printf "E %d %d %d %d %d", ee.id, ee.vertex[1].id, ee.vertex[2].id, ee.film,
+      ee.on_constraint 1;
+    foreach ee.facet ff do printf " %d", ff.oid;
+    printf "\\n" };
+  foreach body bb do printf "B %d %.12f\\n", bb.id, bb.volume;
+}
+printf "STAGE start\\n"; listall();
+fix vertex[1]; fix vertex[2];
+delete edge ee where ee.film == 1 and ee.vertex[1].fixed + ee.vertex[2].fixed == 1;
+printf "STAGE one_edge\\n"; listall();
+t1_edgeswap edge where film == 1;
+printf "STAGE swapped\\n"; listall();
+unfix vertex[1];
+delete edge where film == 1;
+unfix vertex[2];
+printf "STAGE merged\\n"; listall();
+STEER_BEFORE
+pop vertex[2];
+STEER_AFTER
+printf "STAGE popped\\n"; listall();
+quit
+"""
+#: wall_t1.cmd's steering: film 2's end edge keeps only constraint 3, film 3's only 4, film
+#: 2's piece of wall (edge 7, region A) gets 3 besides the wall's 1
+STEER = ("unset edge[3] constraint 4; unset edge[5] constraint 3; set edge[7] constraint 3;",
+         "set edge[3] constraint 4; set edge[5] constraint 3; unset edge[7] constraint 3;")
+
+PIECE_PROBE = WALL_PROBE.split("fix vertex[1]")[0] + """delete edge[6];
+printf "STAGE merged\\n"; listall();
+pop vertex[1];
+printf "STAGE popped\\n"; listall();
+quit
+"""
+
+
+def _steered(steer: tuple[str, str]) -> str:
+    return WALL_PROBE.replace("STEER_BEFORE", steer[0]).replace("STEER_AFTER", steer[1])
+
+
+def _probe(tmp_path: Path, fixture: str, script: str) -> dict[str, dict]:
+    tmp_path.mkdir(parents=True, exist_ok=True)
+    shutil.copy(FIXTURES / fixture, tmp_path / "probe.fe")
+    (tmp_path / "probe.cmd").write_text(script)
+    lines: list[str] = []
+    launch(find_binary(), "probe.fe", "probe.cmd", tmp_path, tmp_path / "log", 60,
+           on_line=lines.append)
+    return _stages(lines)[0]
+
+
+def _edges_at(stage: dict, vid: int) -> list[tuple[int, list[float]]]:
+    return [(e, vals) for e, vals in stage["E"].items() if vid in vals[:2]]
+
+
+@pytest.mark.evolver
+def test_wall_t1_delete_pop_facts_on_this_build(tmp_path):
+    """What the wall_t1 block relies on (its header and docs/t1.md): a junction 0.01 above
+    the wall, joined to its contact by film 1; films 2 and 3 leave it steeply."""
+    plain = _probe(tmp_path / "plain", "wall_t1_junction.fe", _steered(("", "")))
+    # t1_edgeswap refuses the one-edge film from the junction to the wall contact
+    (e1, vals1), = _film(plain["one_edge"], 1)
+    assert _film(plain["swapped"], 1) == [(e1, vals1)]
+    assert plain["swapped"]["V"] == plain["one_edge"]["V"]
+    # delete merges the junction into the contact, which stays on the wall where it was
+    assert 1 not in plain["merged"]["V"] and plain["merged"]["V"][2][:3] == [0.0, 0.0, 2]
+    assert len(_edges_at(plain["merged"], 2)) == 4
+    # pop on its own pulls the two films off the wall together: a junction again (on a new
+    # vertex off the wall), not a T1
+    new = set(plain["popped"]["V"]) - set(plain["merged"]["V"])
+    (nv,) = new
+    assert plain["popped"]["V"][nv][3] == 0  # not on the wall's constraint
+    films_at_new = sorted(v[2] for _, v in _edges_at(plain["popped"], nv) if v[2] > 0)
+    assert films_at_new == [2, 3]
+    # steered by the constraint lists, pop pulls film 2 out with its own piece of wall (A's,
+    # edge 7): a new contact on the wall (vkind copied), joined to the old one by a new
+    # piece of wall in C's facet (body 3) only
+    steered = _probe(tmp_path / "steered", "wall_t1_junction.fe", _steered(STEER))
+    st = steered["popped"]
+    (nv,) = set(st["V"]) - set(steered["merged"]["V"])
+    assert st["V"][nv][1] == 0.0 and st["V"][nv][2:] == [2, 1]
+    at_new = {e: v for e, v in _edges_at(st, nv)}
+    assert sorted(v[2] for v in at_new.values()) == [0, 0, 2] and 7 in at_new
+    (piece,) = [v for e, v in at_new.items() if 2 in v[:2]]
+    assert piece[2:4] == [0, 1] and [abs(f) for f in piece[4:]] == [3]
+    assert sorted(v[2] for _, v in _edges_at(st, 2)) == [0, 0, 3]
+    # the areas it moves are small and must be budgeted (here 9e-6 from A to C)
+    moved = {b: st["B"][b][0] - steered["merged"]["B"][b][0] for b in st["B"]}
+    assert 0 < moved[3] < 1e-4 and abs(moved[1] + moved[3]) < 1e-12 and moved[2] == 0
+
+
+@pytest.mark.evolver
+def test_region_leaving_the_wall_delete_pop_facts_on_this_build(tmp_path):
+    """The second wall T1: C's piece of wall between two contacts is deleted (the contacts
+    merge at its midpoint) and pop pulls the two nearly parallel films off the wall on a new
+    vertex; the new edge between it and the wall joins regions A and B."""
+    st = _probe(tmp_path, "wall_t1_piece.fe", PIECE_PROBE)
+    assert 2 not in st["merged"]["V"] and st["merged"]["V"][1][:4] == [0.0, 0.0, 2, 1]
+    (nv,) = set(st["popped"]["V"]) - set(st["merged"]["V"])
+    assert st["popped"]["V"][nv][3] == 0 and st["popped"]["V"][nv][1] > 0  # off the wall
+    assert sorted(v[2] for _, v in _edges_at(st["popped"], nv)) == [0, 1, 2]
+    (new_edge,) = [v for _, v in _edges_at(st["popped"], nv) if v[2] == 0]
+    assert 1 in new_edge[:2] and new_edge[3] == 0 and sorted(new_edge[4:]) == [-2, 1]
+
+
 def _scene(kind: str, **kw) -> Scene:
     foam = {"staircase": {"bubbles": 3, "bubble_area": 0.3},
             "bamboo": {"bubbles": 3, "bubble_area": 0.3},
@@ -108,11 +218,38 @@ def _scene(kind: str, **kw) -> Scene:
 
 @pytest.mark.parametrize("kind, has_t1", [("lens", False), ("bamboo", False),
                                           ("staircase", True), ("random", True)])
-def test_only_foams_that_can_rearrange_get_the_t1_block(kind, has_t1):
-    assert ("t1" in effect_blocks(_scene(kind))) == has_t1
+def test_only_foams_that_can_rearrange_get_the_t1_blocks(kind, has_t1):
+    blocks = effect_blocks(_scene(kind))
+    assert ("t1" in blocks) == ("wall_t1" in blocks) == has_t1
     static = Scene.from_dict({"foam": {"kind": "staircase", "bubbles": 3,
                                        "bubble_area": 0.3}})
-    assert "t1" not in effect_blocks(static)
+    assert "t1" not in effect_blocks(static) and "wall_t1" not in effect_blocks(static)
+    if has_t1:  # wall_t1's procedures are called by t1's check_t1, so come first
+        assert blocks.index("wall_t1") < blocks.index("t1") < blocks.index("stepper")
+
+
+def test_a_lens_that_goes_on_past_detachment_gets_the_t1_blocks():
+    going_on = _scene("lens", numerics={"on_detach": "continue"})
+    assert {"t1", "wall_t1", "detach"} <= set(effect_blocks(going_on))
+    script = render(going_on).script
+    assert "note_detach(" in script and "wall_t1_junction(fid)" in script
+    # the default lens is rendered as before: no T1 code, the run stops when it detaches
+    stop = render(_scene("lens")).script
+    assert "note_detach" not in stop and "check_t1" not in stop
+
+
+def test_on_detach_is_validated_and_the_default_keeps_every_scene_hash(tmp_path):
+    with pytest.raises(SceneError, match=r"numerics\.on_detach = 'go'.*\['stop', 'continue'\]"):
+        _scene("lens", numerics={"on_detach": "go"})
+    with pytest.raises(SceneError, match=r"numerics\.on_detach = 'continue' is for dry"):
+        _scene("lens", numerics={"on_detach": "continue"},
+               plateau_borders={"area_ratio": 0.01, "contact_angle": 0.18})
+    lens = _scene("lens")
+    assert "on_detach" not in lens.to_dict()["numerics"]  # a default-valued key: hash kept
+    going_on = lens.with_overrides({"numerics.on_detach": "continue"})
+    assert going_on.numerics.on_detach == "continue" and going_on.hash() != lens.hash()
+    (tmp_path / "s.toml").write_text(going_on.to_toml())
+    assert Scene.from_toml(tmp_path / "s.toml") == going_on
 
 
 def test_t1_threshold_defaults_to_the_segment_length_and_is_rendered():
@@ -134,6 +271,11 @@ def test_t1_lines_become_rows_with_region_names(tmp_path):
              "T1 0.3 interior"]  # truncated
     rows, refused = parse_t1_lines(lines, topo)
     assert refused == 1 and len(rows) == 1
+    wall = parse_t1_lines(["T1 0.18 wall 2.9 1 4 2 3 1 -2", "T1 0.3 wall 1.0 0 5 3 -1 1 2"],
+                          topo)[0]
+    assert [r["kind"] for r in wall] == ["wall", "wall"]
+    assert wall[0]["regions_after"] == "driving|wall_top"  # a junction reached y = H
+    assert wall[1]["regions_before"] == "bubble_2|wall_bottom"  # bubble 2 left y = 0
     assert rows[0]["regions_before"] == "driving|bubble_1"
     assert rows[0]["regions_after"] == "bubble_2|downstream"
     (tmp_path / "evolver.log").write_text("\n".join(lines) + "\n")
@@ -144,33 +286,81 @@ def test_t1_lines_become_rows_with_region_names(tmp_path):
 
 @pytest.mark.evolver
 @pytest.mark.slow
-def test_three_bubble_staircase_at_vd_15_makes_an_interior_t1(tmp_path):
+def test_three_bubble_staircase_at_vd_15_makes_an_interior_then_a_wall_t1(tmp_path):
     """Pushed hard (V_d = 15), the three-bubble staircase's spine film between bubbles 1
     and 2 shrinks to the threshold at t ~ 0.11 and is swapped: bubble 3 meets the driving
-    bubble. Through the swap no area is lost (the moved area is budgeted), the junctions
-    are back at 120 degrees by the next dump, and the swap is not undone."""
+    bubble. Then (t ~ 0.18) the junction between bubbles 1 and 3 reaches the top wall: a
+    wall T1, the driving bubble now touches the wall between them and bubble 1 is left on
+    the wall as a lens (one film). Through each change no area is lost (the moved area is
+    budgeted), the corners are back at their angles by the next dump, and no change is
+    undone."""
+    import pandas as pd
+
     from evolver_wrap.analysis import corner_angles
     from evolver_wrap.dump import parse_dump
     from evolver_wrap.run import run
 
     scene = Scene.from_dict({"foam": {"kind": "staircase", "bubbles": 3, "bubble_area": 0.3},
                              "drive": {"velocity": 15.0},
-                             "numerics": {"t_max": 0.15, "dt": 2e-4, "dump_interval": 0.01}})
+                             "numerics": {"t_max": 0.25, "dt": 2e-4, "dump_interval": 0.01}})
     r = run(scene, tmp_path / "st3", progress=False)
     s = r.summary
-    assert s["status"] == "t_max" and s["n_t1"] == 1 and s["n_t1_refused"] == 0
-    assert 0.09 < s["t_first_t1"] < 0.13
-    import pandas as pd
-
+    assert s["status"] == "t_max" and s["n_t1"] == 2 and s["n_t1_refused"] == 0
     t1 = pd.read_csv(r.path / "t1.csv")
+    assert list(t1["kind"]) == ["interior", "wall"]
+    assert 0.09 < t1.loc[0, "t"] < 0.13 and 0.15 < t1.loc[1, "t"] < 0.21
     assert t1.loc[0, "regions_before"] == "bubble_1|bubble_2"
     assert t1.loc[0, "regions_after"] == "bubble_3|driving"
+    assert t1.loc[1, "regions_before"] == "bubble_1|bubble_3"
+    assert t1.loc[1, "regions_after"] == "driving|wall_top" and t1.loc[1, "y"] == 1.0
     b = r.bubbles
     for _, g in b.groupby("bubble"):
         dev = (g.set_index("t")["area"] - 0.3).abs() / 0.3
-        assert dev.loc[s["t_first_t1"] + 1e-2:].max() < 1e-4  # the swapped area is recovered
-    after = [p for t, p in r.dumps() if t > s["t_first_t1"] + 5e-3]
-    ang = corner_angles(parse_dump(after[0]))
-    assert ang["error"].abs().max() < 0.01
+        assert dev.max() < 2e-3  # the largest jump, at a change, paid back over ~20 steps
+        for t in t1["t"]:  # the moved area is recovered
+            assert dev.loc[t + 1e-2:t + 2e-2].max() < 1e-4
+    for t in t1["t"]:  # every corner at its angle (the run's rule: end tangents) 10 ms on
+        after = [p for tp, p in r.dumps() if tp > t + 5e-3]
+        ang = corner_angles(parse_dump(after[0]), corner_rule="extrapolated")
+        assert ang["error"].abs().max() < 1e-4
     last = b[b["t"] == b["t"].max()].set_index("bubble")["n_sides"]
-    assert last.to_dict() == {1: 2, 2: 3, 3: 4}
+    assert last.to_dict() == {1: 1, 2: 3, 3: 3}
+
+
+@pytest.mark.evolver
+@pytest.mark.slow
+def test_lens_above_its_critical_velocity_goes_on_past_detachment(tmp_path):
+    """numerics.on_detach = "continue", the dry lens (A_b 0.205) at V_d = 5 > V_c = 4.05:
+    its leading film vanishes at t ~ 1.08 (t_detached recorded) and is removed by a wall
+    T1; the spanning film goes on straight at V_d (P_d = V_d exactly), the lens stays on its
+    wall as a half disc (pressure P_d + 1/r), and its area comes through the event."""
+    import numpy as np
+    import pandas as pd
+
+    from evolver_wrap.run import run
+
+    scene = Scene.from_dict({"drive": {"velocity": 5.0},
+                             "numerics": {"on_detach": "continue", "t_max": 1.5}})
+    r = run(scene, tmp_path / "lens", progress=False)
+    s = r.summary
+    assert s["status"] == "t_max" and s["detach_test"] == "leading_film_vanished"
+    td = s["t_detached"]
+    assert 1.0 < td < 1.2 and s["n_t1"] == 1 and s["t_first_t1"] == pytest.approx(td)
+    t1 = pd.read_csv(r.path / "t1.csv")
+    assert t1.loc[0, "kind"] == "wall" and t1.loc[0, "regions_before"] == "downstream|lens"
+    assert t1.loc[0, "regions_after"] == "driving|wall_bottom"
+    ts = r.timeseries.set_index("t")
+    area = (ts["lens_area"] - 0.205) / 0.205
+    before = area.loc[:td - 1e-9].iloc[-1]
+    assert area.loc[td:].abs().max() < 2e-3  # at the T1, paid back over the next steps
+    assert abs(area.loc[td + 0.05:].iloc[0] - before) < 1e-4  # through the event
+    tail = ts.loc[td + 0.2:]
+    rate = np.polyfit(tail.index, tail["drive_area"], 1)[0]
+    assert rate == pytest.approx(5.0, rel=1e-4)  # the spanning film goes on
+    assert ts["drive_pressure"].iloc[-1] == pytest.approx(5.0, rel=1e-3)
+    r_half = np.sqrt(2 * 0.205 / np.pi)
+    assert ts["lens_pressure"].iloc[-1] == pytest.approx(5.0 + 1 / r_half, rel=1e-3)
+    lens = r.bubbles.set_index("t")
+    x = lens["centroid_x"]
+    assert abs(x.iloc[-1] - x.loc[td + 0.2:].iloc[0]) < 1e-3  # the lens stays
+    assert lens["n_sides"].iloc[-1] == 1
