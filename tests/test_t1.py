@@ -206,6 +206,96 @@ def test_region_leaving_the_wall_delete_pop_facts_on_this_build(tmp_path):
     assert 1 in new_edge[:2] and new_edge[3] == 0 and sorted(new_edge[4:]) == [-2, 1]
 
 
+def _wall_t1_block() -> str:
+    """The wall_t1 block as rendered for a scene with both walls, and the globals it uses
+    (globals.cmd's T1 state and the per-film arrays), for the fixtures' three regions."""
+    from types import SimpleNamespace
+
+    from evolver_wrap.render import environment
+
+    block = environment().get_template("blocks/wall_t1.cmd.j2").render(
+        topology=SimpleNamespace(corners=[]), lens=None, numerics=None)
+    arrays = "\n".join(f"define {a} {t}[2]" for a, t in (
+        ("film_left", "integer"), ("film_right", "integer"), ("film_tension", "real"),
+        ("film_dp", "real"), ("film_w", "real"), ("film_k", "real"), ("film_len", "real"),
+        ("film_side", "integer"), ("t1_flen", "real"), ("t1_nj", "integer"),
+        ("t1_nw", "integer")))
+    return f"""nfilms := 2
+nregions := 3
+{arrays}
+define t1_vol real[3]
+define t1_debt real[3]
+t1_length := 0.012
+n_t1 := 0; steps := 0; t_now := 0; guard_grace := 0; status_code := 0; fail_reason := "none"
+seg_min := 0.004
+function integer t1_edges(integer fid) {{
+  local nn;
+  nn := 0;
+  foreach edge ee where ee.film == fid do nn += 1;
+  return nn;
+}}
+{block}
+"""
+
+
+@pytest.mark.evolver
+def test_wall_t1_procedures_on_the_fixtures(tmp_path):
+    """The block's own procedures on the two fixtures: a region leaving the wall (its piece
+    0.01 long; the films' two slots are taken, so the new film gets a new one, 3) and a
+    junction reaching it (film 1, 0.01 long; its slot is freed)."""
+    piece = _wall_t1_block() + """
+film_left[1] := 1; film_right[1] := 3; film_left[2] := 3; film_right[2] := 2;
+wall_t1_piece(6);
+printf "STATE %d %d %d %d %d\\n", status_code, nfilms, n_t1, film_left[3], film_right[3];
+foreach vertex vv where vv.vkind == 1 do printf "JUNCTION %.9f %.9f %d\\n", vv.x, vv.y,
+  vv.on_constraint 1;
+foreach edge ee where ee.film == 3 do printf "NEWFILM %d %d %g\\n", ee.vertex[1].vkind,
+  ee.vertex[2].vkind, ee.tension;
+quit
+"""
+    out = _run_lines(tmp_path / "piece", "wall_t1_piece.fe", piece)
+    (t1,) = [w for w in out if w[0] == "T1"]
+    assert t1[2] == "wall" and t1[5:] == ["3", "3", "-1", "1", "2"]  # C|wall -> A|B
+    (state,) = [w for w in out if w[0] == "STATE"]
+    assert state[1:] == ["0", "3", "1", "1", "2"]
+    (junction,) = [w for w in out if w[0] == "JUNCTION"]
+    # the new junction 1.5 t1_length above the merged contacts, off the wall
+    assert float(junction[2]) == pytest.approx(0.018, abs=1e-3) and junction[3] == "0"
+    assert [w[1:] for w in out if w[0] == "NEWFILM"] == [["2", "1", "1"]]
+
+    junction = _wall_t1_block() + """
+film_left[1] := 2; film_right[1] := 1; film_left[2] := 1; film_right[2] := 3;
+define film_left integer[3]; define film_right integer[3]; define film_tension real[3];
+nfilms := 3; film_left[3] := 3; film_right[3] := 2;
+wall_t1_junction(1);
+printf "STATE %d %d %d %d %d\\n", status_code, nfilms, n_t1, film_left[1], film_right[1];
+foreach vertex vv where vv.vkind == 2 do printf "CONTACT %.9f %.9f\\n", vv.x, vv.y;
+foreach edge ee where ee.film == 0 and ee.fixed == 0 do {
+  printf "PIECE %.9f", ee.length; foreach ee.facet ff do printf " %d", ff.id; printf "\\n" };
+quit
+"""
+    out = _run_lines(tmp_path / "junction", "wall_t1_junction.fe", junction)
+    (t1,) = [w for w in out if w[0] == "T1"]
+    assert t1[2] == "wall" and t1[5:] == ["1", "2", "1", "3", "-1"]  # A|B -> C|wall
+    (state,) = [w for w in out if w[0] == "STATE"]
+    assert state[1:] == ["0", "3", "1", "0", "0"]  # film 1's slot is free
+    contacts = sorted(float(w[1]) for w in out if w[0] == "CONTACT")
+    assert contacts == pytest.approx([-0.009, 0.009], abs=1e-6)
+    pieces = {w[2]: float(w[1]) for w in out if w[0] == "PIECE"}
+    assert pieces["3"] == pytest.approx(0.018, abs=1e-6)  # C's new piece of wall
+
+
+def _run_lines(tmp_path: Path, fixture: str, script: str) -> list[list[str]]:
+    tmp_path.mkdir(parents=True, exist_ok=True)
+    shutil.copy(FIXTURES / fixture, tmp_path / "probe.fe")
+    (tmp_path / "probe.cmd").write_text(script)
+    lines: list[str] = []
+    launch(find_binary(), "probe.fe", "probe.cmd", tmp_path, tmp_path / "log", 60,
+           on_line=lines.append)
+    return [line.split() for line in lines if line[:1].isupper() and not line.startswith(
+        ("Enter", "more"))]
+
+
 def _scene(kind: str, **kw) -> Scene:
     foam = {"staircase": {"bubbles": 3, "bubble_area": 0.3},
             "bamboo": {"bubbles": 3, "bubble_area": 0.3},
