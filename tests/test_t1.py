@@ -142,14 +142,19 @@ def _steered(steer: tuple[str, str]) -> str:
     return WALL_PROBE.replace("STEER_BEFORE", steer[0]).replace("STEER_AFTER", steer[1])
 
 
-def _probe(tmp_path: Path, fixture: str, script: str) -> dict[str, dict]:
+def _launch_probe(tmp_path: Path, fixture: str, script: str) -> list[str]:
+    """Evolver's output lines for ``script`` run on a copy of ``fixture``."""
     tmp_path.mkdir(parents=True, exist_ok=True)
     shutil.copy(FIXTURES / fixture, tmp_path / "probe.fe")
     (tmp_path / "probe.cmd").write_text(script)
     lines: list[str] = []
     launch(find_binary(), "probe.fe", "probe.cmd", tmp_path, tmp_path / "log", 60,
            on_line=lines.append)
-    return _stages(lines)[0]
+    return lines
+
+
+def _probe(tmp_path: Path, fixture: str, script: str) -> dict[str, dict]:
+    return _stages(_launch_probe(tmp_path, fixture, script))[0]
 
 
 def _edges_at(stage: dict, vid: int) -> list[tuple[int, list[float]]]:
@@ -286,12 +291,7 @@ quit
 
 
 def _run_lines(tmp_path: Path, fixture: str, script: str) -> list[list[str]]:
-    tmp_path.mkdir(parents=True, exist_ok=True)
-    shutil.copy(FIXTURES / fixture, tmp_path / "probe.fe")
-    (tmp_path / "probe.cmd").write_text(script)
-    lines: list[str] = []
-    launch(find_binary(), "probe.fe", "probe.cmd", tmp_path, tmp_path / "log", 60,
-           on_line=lines.append)
+    lines = _launch_probe(tmp_path, fixture, script)
     return [line.split() for line in lines if line[:1].isupper() and not line.startswith(
         ("Enter", "more"))]
 
