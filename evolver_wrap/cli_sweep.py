@@ -118,10 +118,11 @@ def register(sub: argparse._SubParsersAction) -> None:
                                         "the steady branch by continuation (default), or "
                                         "bisection")
     _common(c)
-    c.add_argument("--method", choices=("fold", "bisect"), default="fold",
+    c.add_argument("--method", choices=("fold", "bisect"), default=None,
                    help="fold: continuation along V_d from --v-start, steered by the branch "
                         "h(V) and the relaxation rates (no theory); bisect: bracket around "
-                        "the dry theory's V_c and k-section")
+                        "the dry theory's V_c (a foam: --v-lo/--v-hi) and k-section; default: "
+                        "fold for a lens, bisect for a foam (its branch ends at a T1)")
     c.add_argument("--tol", type=float, default=0.01,
                    help="stop when (v_hi - v_lo) / v_hi < tol (default 0.01)")
     c.add_argument("--v-start", type=float, default=None,
@@ -133,7 +134,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     c.add_argument("--v-lo", type=float, default=None,
                    help="bisect: initial lower end (steady)")
     c.add_argument("--v-hi", type=float, default=None,
-                   help="bisect: initial upper end (detached)")
+                   help="bisect: initial upper end (detached, or a T1 for a foam)")
     c.add_argument("--bracket", type=float, default=0.05,
                    help="bisect: initial half-width around the dry theory's V_c (0.05)")
     c.add_argument("--no-warm-start", action="store_true",

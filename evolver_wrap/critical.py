@@ -1,9 +1,13 @@
-"""Critical driving velocity: the largest V_d with a steady lens, found by Evolver runs.
+"""Critical driving velocity: the largest V_d on the steady branch, found by Evolver runs.
 
-Each run of the search is the scene at one driving velocity, classified by how it ended:
+The event that ends the branch comes from the scene (:func:`branch_end`): a lens detaches;
+a driven dry foam that can rearrange (staircase, polygons, random) makes its first T1. Each
+run of the search is the scene at one driving velocity, classified by how it ended:
 
-* ``steady``   -> below the critical velocity (a steady travelling lens exists);
-* ``detached`` -> above it (the leading lens film vanished, the spanning film left);
+* ``steady``   -> below the critical velocity (a steady travelling lens or foam exists);
+* ``detached`` -> above it (the leading lens film vanished, the spanning film left); for a
+  foam: a T1 (``n_t1 > 0``, whatever the status) or a film shrinking away at a wall
+  (``failed``, ``wall_t1_needed_film_N``);
 * ``t_max``    -> undecided. Near the critical velocity (a saddle-node fold of the steady
   branch) relaxation slows down, so a run can reach ``numerics.t_max`` before either test
   fires. Such a run is repeated once with ``t_max`` multiplied by ``extend`` (continuing from
@@ -12,12 +16,13 @@ Each run of the search is the scene at one driving velocity, classified by how i
   widened past it, inside the bracket the search stops (``converged`` False) and reports it.
 * anything else (``failed``, ``static``, ``locked``) stops the search with the reason.
 
-The bracket ``[v_lo, v_hi]`` (steady at v_lo, detached at v_hi) is seeded, for the dry
+The bracket ``[v_lo, v_hi]`` (steady at v_lo, detached or T1 at v_hi) is seeded, for the
 lens, from the dry-limit theory's critical velocity ``V_c`` (``v_lo, v_hi = V_c (1 -+
-bracket)``) and widened geometrically until both ends are confirmed; it is then narrowed by
-k-section (``workers`` interior points per round, run in parallel; k = 1 is bisection)
-until ``(v_hi - v_lo) / v_hi < tol``. The result is the bracket's midpoint. Runs go through
-:func:`evolver_wrap.sweep.run_points` (same cache, locks, local processes or Dask), so a
+bracket)``), for a foam from the v_lo/v_hi given, and widened geometrically until both ends
+are confirmed; it is then narrowed by k-section (``workers`` interior points per round, run
+in parallel; k = 1 is bisection) until ``(v_hi - v_lo) / v_hi < tol``. The result is the
+bracket's midpoint. Runs go through :func:`evolver_wrap.sweep.run_points` (same cache,
+locks, local processes or Dask), so a
 repeated search reuses every run it already has.
 
 Warm start (``warm_start=True``, the default): a run starts from the final state of the
@@ -74,6 +79,9 @@ class Trial:
     rate: float | None = None  #: slowest relaxation rate
     height_limit: float | None = None  #: the steady height the run heads for
     verdict: str | None = None  #: lo (on the branch) | hi (left it) | undecided | error
+    #: a foam's T1s (summary.json's n_t1, t_first_t1); None for a lens
+    n_t1: int | None = None
+    t_first_t1: float | None = None
 
 
 @dataclass
@@ -149,7 +157,8 @@ def warm_start_source(scene: Scene, trials: Sequence[Trial], velocity: float) ->
     same = [t for t in trials if t.velocity == velocity and t.status == "t_max"]
     if same:
         return Path(same[-1].run_dir)
-    steady = [t for t in trials if t.status == "steady"
+    # (a foam that became steady after a T1 is off the branch: not a start)
+    steady = [t for t in trials if t.status == "steady" and t.verdict in (None, "lo")
               and abs(t.velocity - velocity) <= WARM_START_RANGE * velocity]
     if not steady:
         return None
@@ -160,8 +169,49 @@ def _round(v: float) -> float:
     return float(f"{v:.{_DIGITS}g}")
 
 
-def _classify(status: str) -> str:
-    return {"steady": "lo", "detached": "hi", "t_max": "undecided"}.get(status, "error")
+@dataclass(frozen=True)
+class BranchEnd:
+    """The event that ends a scene's branch of steady states, as a run's verdict.
+
+    A lens: its detachment (status ``detached``). A foam that can rearrange (the T1 block is
+    rendered: driven dry staircase, polygons, random): its first T1 (``n_t1 > 0`` in
+    summary.json, whatever the run's status) or a run stopped because a film shrinks away
+    at a wall (``failed`` with reason ``wall_t1_needed_film_N``): the steady travelling foam
+    of the start's topology is lost either way.
+    """
+
+    event: str  #: "detachment" | "t1"
+
+    def verdict(self, result: dict[str, Any]) -> str:
+        """lo (on the branch) | hi (the event happened) | undecided (t_max) | error."""
+        status = str(result.get("status"))
+        if self.event == "t1":
+            if (result.get("n_t1") or 0) > 0:
+                return "hi"
+            if status == "failed" and str(result.get("reason", "")).startswith(
+                    "wall_t1_needed"):
+                return "hi"
+            return {"steady": "lo", "t_max": "undecided"}.get(status, "error")
+        return {"steady": "lo", "detached": "hi", "t_max": "undecided"}.get(status, "error")
+
+
+DETACHMENT = BranchEnd("detachment")
+
+
+def branch_end(scene: Scene) -> BranchEnd:
+    """The event that ends the scene's steady branch (a SceneError if it has none)."""
+    from .render import T1_KINDS, rearranges
+
+    if scene.kind == "lens":
+        return DETACHMENT
+    if rearranges(scene):
+        return BranchEnd("t1")
+    why = ("a wet foam renders no T1 code" if scene.wet and scene.kind in T1_KINDS
+           else "it has no junctions, so no T1" if scene.kind == "bamboo"
+           else "it cannot rearrange")
+    raise SceneError(f"critical search: foam.kind = {scene.kind!r} has no event that ends "
+                     f"its steady branch ({why}); a lens ends at its detachment, a driven dry "
+                     f"{'/'.join(T1_KINDS)} foam at its first T1")
 
 
 class _Search:
@@ -177,6 +227,7 @@ class _Search:
         self.verdict: dict[float, str] = {}  # velocity -> lo | hi | undecided | error
         self.round = 0
         self.use_dynamics = False  # fold search: t_max runs judged by their tails
+        self.end = branch_end(scene)  # the event that ends the steady branch
 
     def _points(self, vs: Sequence[float], t_max: float | None,
                 warm: Path | None | str = "nearest") -> list[Point]:
@@ -209,8 +260,9 @@ class _Search:
                 run_dir=str(p.out), round=self.round, t_end=r.get("t_end"),
                 height=r.get("height"), drive_pressure=r.get("drive_pressure"),
                 reason=r.get("reason"), cached=bool(r.get("cached")), extended=extended,
-                warm_from=str(p.warm_from) if p.warm_from is not None else None))
-            kind = _classify(str(r.get("status")))
+                warm_from=str(p.warm_from) if p.warm_from is not None else None,
+                n_t1=r.get("n_t1"), t_first_t1=r.get("t_first_t1")))
+            kind = self.end.verdict(r)
             if self.use_dynamics and kind in ("lo", "undecided"):
                 kind = self._read_dynamics(self.trials[-1], kind, extended)
             self.verdict[v] = kind
@@ -256,7 +308,7 @@ class _Search:
 
     def errors(self) -> list[Trial]:
         """Trials that ended neither steady, detached nor t_max (failed, locked, ...)."""
-        return [t for t in self.trials if _classify(t.status) == "error"]
+        return [t for t in self.trials if t.verdict == "error"]
 
     def decided(self, kind: str) -> list[Trial]:
         """The last trial of every velocity whose verdict is ``kind``."""
@@ -272,15 +324,18 @@ def critical_velocity_search(scene: Scene, tol: float = 0.01,
                              extend: float = 2.0, workers: int | None = None,
                              scheduler: str | None = None, cluster: Any = None,
                              max_expansions: int = 6, progress: bool | None = None,
-                             method: str = "fold", v_start: float | None = None,
+                             method: str | None = None, v_start: float | None = None,
                              from_rest: bool = False, max_runs: int = 16
                              ) -> CriticalSearch:
-    """Find the largest driving velocity with a steady lens (see the module docstring).
+    """Find the largest driving velocity on the steady branch (see the module docstring):
+    a lens's until it detaches, a foam's until its first T1 (:func:`branch_end`).
 
-    ``method="fold"`` (the default): :func:`fold_search`, continuation along V_d from
+    ``method="fold"`` (a lens's default): :func:`fold_search`, continuation along V_d from
     ``v_start`` with the fold located from the steady branch and the relaxation rates (no
     theory; ``v_lo``/``v_hi``/``bracket``/``max_expansions`` are not used, ``max_runs``
-    bounds it). ``method="bisect"``: the bracket and k-section below.
+    bounds it). ``method="bisect"`` (a foam's default and only method: the fold search
+    follows the lens's height): the bracket and k-section below; a foam has no theory
+    seed, so ``v_lo`` or ``v_hi`` (or both) must be given.
 
     ``scene`` is the driven scene (its ``drive.velocity`` is ignored); ``tol`` the relative
     bracket width to reach; ``v_lo``/``v_hi`` an initial bracket (default: the dry theory's
@@ -291,15 +346,19 @@ def critical_velocity_search(scene: Scene, tol: float = 0.01,
     """
     if scene.drive is None:
         raise SceneError("critical search needs a driven scene ([drive] section)")
-    if scene.kind != "lens":
-        raise SceneError(f"critical search: foam.kind = {scene.kind!r} has no detachment "
-                         "test (only a lens detaches; a foam's limit is a T1, issue #13)")
+    end = branch_end(scene)
+    if method is None:
+        method = "fold" if end is DETACHMENT else "bisect"
     if not 1e-4 <= tol <= 0.5:
         raise SceneError(f"tol = {tol!r} is out of range: allowed [1e-4, 0.5]")
     if not 0 < bracket < 0.5 or extend < 1:
         raise SceneError("bracket must be in (0, 0.5) and extend >= 1")
     if method not in ("fold", "bisect"):
         raise SceneError(f"method = {method!r}: allowed fold, bisect")
+    if method == "fold" and end is not DETACHMENT:
+        raise SceneError(f"method = 'fold' follows a lens's height; foam.kind = "
+                         f"{scene.kind!r} (its branch ends at a T1): use method = 'bisect' "
+                         "with v_lo and/or v_hi")
     if v_lo is not None and v_hi is not None and not 0 < v_lo < v_hi:
         raise SceneError(f"need 0 < v_lo < v_hi, got v_lo={v_lo!r}, v_hi={v_hi!r}")
     if method == "fold":
@@ -309,22 +368,26 @@ def critical_velocity_search(scene: Scene, tol: float = 0.01,
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     workers = max(1, workers or os.cpu_count() or 1)
-    vc = theory_seed(scene)
+    vc = theory_seed(scene) if end is DETACHMENT else None
     if v_lo is None or v_hi is None:
         centre = vc if vc is not None else (v_lo or v_hi)
         if vc is not None and scene.wet:
             centre = vc * wet_seed_factor(scene.plateau_borders.area_ratio)
         if centre is None:
-            raise CriticalSearchError("no theory seed for this scene: give v_lo and v_hi")
+            raise CriticalSearchError("no theory seed for this scene: give v_lo and v_hi "
+                                      "(or one of them)")
         v_lo = centre * (1 - bracket) if v_lo is None else v_lo
         v_hi = centre * (1 + bracket) if v_hi is None else v_hi
     if not 0 < v_lo < v_hi:
         raise SceneError(f"need 0 < v_lo < v_hi, got v_lo={v_lo!r}, v_hi={v_hi!r}")
     lo, hi = _round(v_lo), _round(v_hi)
     s = _Search(scene, out, extend, workers, scheduler, cluster, progress, warm_start)
+    source = ("dry-limit theory (theory.critical_velocity)"
+              + (" x wet_seed_factor" if scene.wet else "") if vc is not None
+              else "v_lo/v_hi given")
     meta = {"scene": scene.to_dict(), "scene_hash": scene.hash(), "tol": tol,
-            "seed": {"theory_velocity": vc, "source": "dry-limit theory (theory.critical_velocity)"
-                     + (" x wet_seed_factor" if scene.wet else ""),
+            "event": end.event,
+            "seed": {"theory_velocity": vc, "source": source,
                      "wet_scene": bool(getattr(scene, "wet", False)), "v_lo": lo, "v_hi": hi,
                      "bracket": bracket},
             "extend": extend, "workers": workers,
@@ -475,6 +538,9 @@ def fold_search(scene: Scene, tol: float = 0.01, out: str | Path = Path("runs/cr
         raise SceneError(f"extend = {extend!r}: must be >= 1")
     if max_runs < 3:
         raise SceneError(f"max_runs = {max_runs!r}: must be >= 3")
+    if branch_end(scene) is not DETACHMENT:
+        raise SceneError(f"fold search: it follows a lens's height; foam.kind = "
+                         f"{scene.kind!r} is searched by bisection (method = 'bisect')")
     v = _round(v_start if v_start is not None else V_START)
     if not 0 < v <= 100:
         raise SceneError(f"v_start = {v_start!r} is out of range: allowed (0, 100]")

@@ -323,11 +323,11 @@ def test_wet_bamboo_conserves_every_region_and_keeps_its_border_angles(tmp_path)
 
 @pytest.mark.evolver
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="measured: area_drift_max 1.6e-4 per unit time, all of "
-                   "it a 2 % jump of the upstream top wall border in the first 8 steps (its "
-                   "wall corner starts from a minimised shape stuck at the ideal angle 0, "
-                   "not theta); afterwards every region drifts < 2e-5; border angles exact")
 def test_wet_staircase_conserves_every_region_and_keeps_its_border_angles(tmp_path):
+    """Measured: area_drift_max 7.7e-5 per unit time, border angles within 1.1e-4 rad.
+    (Before the minimisation went on until every wall corner is nearer theta than the
+    stuck angle 0: 1.6e-4, a 2 % jump of the upstream top wall border in the first steps,
+    its corner at angle 0.)"""
     scene = foam("staircase", drive=1.0, wet=True, bubbles=6, bubble_area=0.25
                  ).with_overrides({"numerics.t_max": 1.5,
                                    "plateau_borders.area_ratio": 0.005})
