@@ -65,8 +65,15 @@ def summarise(ts: pd.DataFrame, scene: Scene, status: str, reason: str, *, steps
         out["area"] = scene.lens.area
     else:
         out["kind"] = scene.kind
-        out["bubble_area"] = (scene.foam.bubble_area if scene.kind in ("bamboo", "staircase")
-                              else None)
+        if scene.kind in ("bamboo", "staircase"):
+            out["bubble_area"] = scene.foam.bubble_area
+        else:  # bubbles of different sizes: no one area, their mean where it is known
+            out["bubble_area"] = None
+            out["bubble_area_reason"] = (f"{scene.kind}: bubbles of different sizes "
+                                         "(mean_bubble_area: their mean)")
+            out["mean_bubble_area"] = (scene.reference_area
+                                       if scene.kind == "random" or scene.foam.polygons
+                                       else None)
     out.update({"velocity": scene.drive.velocity if scene.drive else 0.0,
                 "area_ratio": (scene.plateau_borders.area_ratio if scene.wet else 0.0),
                 "contact_angle": (scene.plateau_borders.contact_angle if scene.wet
