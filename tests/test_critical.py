@@ -206,3 +206,58 @@ def test_dry_fold_within_half_a_percent_of_the_theory(area, tmp_path, request):
     assert res.converged, res.reason
     assert abs(res.velocity / vc - 1) < 0.005
     assert not res.undecided
+
+
+# ------------------------------------------------------------------ foams: the first T1
+def _foam(kind: str, wet: bool = False) -> Scene:
+    data: dict = {"foam": {"kind": kind, "bubbles": 3, "bubble_area": 0.3},
+                  "drive": {"velocity": 1.0}}
+    if wet:
+        data["plateau_borders"] = {"area_ratio": 0.01, "contact_angle": 0.18}
+    return Scene.from_dict(data)
+
+
+def test_the_event_that_ends_the_branch_comes_from_the_scene(tmp_path):
+    from evolver_wrap.critical import DETACHMENT, branch_end
+
+    assert branch_end(DEFAULT_SCENE) is DETACHMENT
+    t1 = branch_end(_foam("staircase"))
+    assert t1.event == "t1"
+    assert t1.verdict({"status": "steady", "n_t1": 0}) == "lo"
+    assert t1.verdict({"status": "steady", "n_t1": 1}) == "hi"  # steady again after a T1
+    assert t1.verdict({"status": "failed", "reason": "segment_blowup", "n_t1": 2}) == "hi"
+    assert t1.verdict({"status": "failed", "reason": "wall_t1_needed_film_4",
+                       "n_t1": 0}) == "hi"
+    assert t1.verdict({"status": "t_max", "n_t1": 0}) == "undecided"
+    assert t1.verdict({"status": "failed", "reason": "nan_pressure", "n_t1": 0}) == "error"
+    assert DETACHMENT.verdict({"status": "detached"}) == "hi"
+    assert DETACHMENT.verdict({"status": "steady", "n_t1": 3}) == "lo"  # a lens has no T1
+    with pytest.raises(SceneError, match="no junctions"):
+        branch_end(_foam("bamboo"))
+    with pytest.raises(SceneError, match="wet foam"):
+        branch_end(_foam("staircase", wet=True))
+    # a foam is bisected (the fold search follows a lens's height) and needs a bracket
+    with pytest.raises(SceneError, match="bisect"):
+        critical_velocity_search(_foam("staircase"), method="fold", out=tmp_path)
+    from evolver_wrap.critical import CriticalSearchError
+    with pytest.raises(CriticalSearchError, match="v_lo"):
+        critical_velocity_search(_foam("staircase"), out=tmp_path)
+
+
+@pytest.mark.evolver
+@pytest.mark.slow
+def test_three_bubble_staircase_has_a_critical_velocity_at_its_first_t1(tmp_path):
+    """Torres-Ulloa & Grassia (2022): above a critical driving velocity the staircase
+    rearranges. Measured (`evolver-wrap critical st3.toml --v-lo 4 --v-hi 15 --tol 0.05
+    --workers 1`, t_max 1): steady without a T1 at 6.0625, first T1 at 6.2344 (t = 0.064
+    from the steady state at 6.0625): V_c = 6.15 +- 0.086, 10 runs, 57 s CPU."""
+    scene = _foam("staircase").with_overrides({"numerics.t_max": 1.0})
+    res = critical_velocity_search(scene, tol=0.05, out=tmp_path, v_lo=4.0, v_hi=15.0,
+                                   workers=1, progress=False)
+    assert res.converged and res.method == "bisect", res.reason
+    last = {t.velocity: t for t in res.trials}
+    assert last[res.v_lo].status == "steady" and last[res.v_lo].n_t1 == 0
+    assert last[res.v_hi].n_t1 > 0
+    assert 5.5 < res.velocity < 7.0, res.velocity
+    d = read_json(tmp_path / "critical.json")
+    assert d["event"] == "t1" and d["result"]["theory_velocity"] is None
