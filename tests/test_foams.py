@@ -263,42 +263,69 @@ def _junctions_rel(r) -> np.ndarray:
     return j
 
 
+def _pressures(r) -> dict[int, float]:
+    """Every region's pressure at the run's last report, by region id; the downstream gas
+    (region 0) is the reference, 0, in a static run (Evolver's Lagrange multipliers are
+    relative to the region that is no body) as in a driven one (the pressure solve)."""
+    topo = r.topology
+    last = r.bubbles[r.bubbles["t"] == r.bubbles["t"].max()].set_index("bubble")["pressure"]
+    p = {0: 0.0, topo.driving.id: float(r.timeseries["drive_pressure"].iloc[-1])}
+    p.update({b.id: float(last.loc[b.number]) for b in topo.bubbles})
+    return p
+
+
 @pytest.mark.evolver
 @pytest.mark.slow
 def test_quasi_static_limit_of_a_staircase_is_linear_in_vd(tmp_path):
     """As V_d -> 0 the viscous-froth staircase passes through Evolver's energy-minimised
     equilibrium at the same areas: the difference (junction positions in the foam's frame,
-    bubble pressures) falls linearly with V_d."""
+    bubble pressures, the pressure jump across every film between two bubbles, the driving
+    pressure) falls linearly with V_d, to a limit within the discretisation.
+
+    Measured (default numerics): intercepts -1.7e-5 (junctions), -2.4e-4 (bubble
+    pressures), -2.0e-4 (film jumps), -4.6e-6 (P_d). With the first-order corner rule
+    (numerics.corner_rule = "paper": the end segment, not the end tangent, at the rule's
+    angle) the pressures' limit is off by 0.0141 (film jumps 0.0041, P_d 0.0010), the
+    junctions by 4.7e-4: the paper rule's steady shape differs from the minimiser's by its
+    O(kappa l) end angles; neither the reference nor the pressure solve (on the minimiser's
+    own shape, the first step's pressures extrapolated to V_d = 0 equal the Lagrange
+    multipliers within 5e-5). See docs/foams.md."""
     base = foam("staircase", bubbles=6, bubble_area=0.25)
     static = run(base, tmp_path / "static", progress=False)
     j0 = _junctions_rel(static)
-    p0 = static.bubbles.set_index("bubble")["pressure"]
-    vs, dj, dp = [0.05, 0.1, 0.2], [], []
+    p0 = _pressures(static)
+    topo = static.topology
+    # the reference: the static driving bubble, which meets the downstream gas along the
+    # walls only, is at the downstream gas's pressure
+    assert abs(p0[topo.driving.id]) < 1e-6, p0
+    ids = [b.id for b in topo.bubbles]
+    inner = [f for f in topo.films if f.left in ids and f.right in ids]
+    vs = [0.05, 0.1, 0.2]
+    diffs: dict[str, list[float]] = {"junction position": [], "bubble pressure": [],
+                                     "film pressure jump": [], "driving pressure": []}
     for v in vs:
         r = run(base.with_overrides({"drive.velocity": v, "numerics.t_max": 3.0,
                                      "numerics.steady_tol": 2e-4}),
                 tmp_path / f"v{v}", progress=False)
         assert r.summary["status"] == "steady", r.summary["reason"]
-        dj.append(float(np.abs(_junctions_rel(r) - j0).max()))
-        last = r.bubbles[r.bubbles["t"] == r.bubbles["t"].max()].set_index("bubble")
-        dp.append(float((last["pressure"] - p0).abs().max()))
-    for what, d in (("junction position", dj), ("bubble pressure", dp)):
+        p = _pressures(r)
+        diffs["junction position"].append(float(np.abs(_junctions_rel(r) - j0).max()))
+        diffs["bubble pressure"].append(max(abs(p[i] - p0[i]) for i in ids))
+        diffs["film pressure jump"].append(max(
+            abs((p[f.left] - p[f.right]) - (p0[f.left] - p0[f.right])) for f in inner))
+        diffs["driving pressure"].append(p[topo.driving.id] - p0[topo.driving.id])
+    for what, d in diffs.items():
         slope, intercept = np.polyfit(vs, d, 1)
         resid = np.asarray(d) - (slope * np.asarray(vs) + intercept)
         print(f"quasi-static: {what}: V_d {vs} difference {d}: fit {slope:.4g} V_d + "
               f"{intercept:.3g}, largest residual {np.abs(resid).max():.2g}")
         # linear in V_d: the fit's residuals are a small part of the change over the range
-        assert np.abs(resid).max() < 0.02 * (d[-1] - d[0]), (d, resid)
+        assert np.abs(resid).max() < 0.02 * (d[-1] - d[0]), (what, d, resid)
         assert slope > 0
-        if what == "junction position":
-            # the V_d -> 0 limit differs from the minimiser's shape only by the
-            # discretisation (the end-segment corner rules are first order in the segment
-            # length, 0.004-0.008): measured 4.7e-4
-            assert abs(intercept) < 1e-3, (what, intercept)
-        # (the pressures' V_d -> 0 limit is 0.014 off the minimiser's Lagrange multipliers,
-        # measured, not explained yet: the static pressures themselves satisfy Laplace to
-        # 2e-5, see the static staircase test; suspected: the viscous pressure solve's
-        # curvature weights on the graded mesh)
+        # the V_d -> 0 limit is the minimiser's equilibrium, within the discretisation
+        # (the paper corner rule's 0.014 in the pressures would fail here)
+        limit = 2e-4 if what == "junction position" else 1e-3
+        assert abs(intercept) < limit, (what, intercept)
 
 
 # ------------------------------------------------------------------ wet foams
