@@ -387,6 +387,25 @@ def test_foam_run_resumes_and_warm_starts_with_its_bubble_tables(tmp_path):
     assert warm.bubbles["bubble"].nunique() == 2
 
 
+@pytest.mark.evolver
+@pytest.mark.slow
+def test_foam_sweep_with_continuation(tmp_path):
+    """A sweep takes a foam scene like a lens's: a bamboo of two over V_d 0.5 and 1, the
+    second run started from the first's steady state; each has P_d = (n + 1) V_d."""
+    from evolver_wrap.files import read_json
+    from evolver_wrap.sweep import sweep
+
+    scene = foam("bamboo", drive=1.0, bubbles=2, bubble_area=0.3).with_overrides(
+        {"numerics.t_max": 0.6})
+    table = sweep(scene, {"drive.velocity": [0.5, 1.0]}, tmp_path / "sw", workers=1,
+                  progress=False, continuation=True)
+    assert list(table["status"]) == ["steady", "steady"]
+    for v, pd_ in zip(table["drive.velocity"], table["drive_pressure"], strict=True):
+        assert abs(pd_ / (3 * v) - 1) < 1e-3, (v, pd_)
+    second = read_json(Path(table["run_dir"].iloc[1]) / "manifest.json")
+    assert Path(second["warm_start"]["source"]).name == Path(table["run_dir"].iloc[0]).name
+
+
 def test_polygons_from_a_string_model_datafile(tmp_path):
     """A 2D string-model datafile's bodies become the bubbles (here the rendered datafile
     of a bamboo: its driving bubble becomes bubble 1)."""
