@@ -551,6 +551,7 @@ def fold_search(scene: Scene, tol: float = 0.01, out: str | Path = Path("runs/cr
     s.use_dynamics = True
     meta: dict[str, Any] = {
         "scene": scene.to_dict(), "scene_hash": scene.hash(), "tol": tol, "method": "fold",
+        "event": DETACHMENT.event,
         "seed": {"v_start": v, "source": "v_start (no theory)", "theory_velocity": vc,
                  "theory_use": "check only (dry lens)" if vc else None},
         "extend": extend, "workers": 1,
