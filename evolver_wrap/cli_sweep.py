@@ -114,9 +114,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_arguments(s)
     s.set_defaults(func=cmd_sweep)
 
-    c = sub.add_parser("critical", help="search the critical driving velocity: the fold of "
-                                        "the steady branch by continuation (default), or "
-                                        "bisection")
+    c = sub.add_parser("critical", help="search the critical driving velocity: the end of "
+                                        "the steady branch (a lens's detachment, by "
+                                        "continuation to the fold or bisection; a foam's "
+                                        "first T1, by bisection)")
     _common(c)
     c.add_argument("--method", choices=("fold", "bisect"), default=None,
                    help="fold: continuation along V_d from --v-start, steered by the branch "

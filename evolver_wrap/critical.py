@@ -22,8 +22,7 @@ bracket)``), for a foam from the v_lo/v_hi given, and widened geometrically unti
 are confirmed; it is then narrowed by k-section (``workers`` interior points per round, run
 in parallel; k = 1 is bisection) until ``(v_hi - v_lo) / v_hi < tol``. The result is the
 bracket's midpoint. Runs go through :func:`evolver_wrap.sweep.run_points` (same cache,
-locks, local processes or Dask), so a
-repeated search reuses every run it already has.
+locks, local processes or Dask), so a repeated search reuses every run it already has.
 
 Warm start (``warm_start=True``, the default): a run starts from the final state of the
 steady trial nearest in velocity (within WARM_START_RANGE), and the repeat of an undecided
