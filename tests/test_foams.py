@@ -418,3 +418,24 @@ def test_polygons_from_a_string_model_datafile(tmp_path):
     (tmp_path / "bad.toml").write_text('[foam]\nkind = "polygons"\nfile = "nope.fe"\n')
     with pytest.raises(SceneError, match="nope.fe"):
         build(Scene.from_toml(tmp_path / "bad.toml"))
+
+
+def test_summary_bubble_area_is_the_bubbles_or_null_with_its_mean():
+    import pandas as pd
+
+    from evolver_wrap.analysis import summarise
+
+    def summary(scene: Scene) -> dict:
+        return summarise(pd.DataFrame(), scene, "static", "", steps=0, wall_s=0, cpu_s=0)
+
+    assert summary(foam("staircase", bubbles=4, bubble_area=0.3))["bubble_area"] == 0.3
+    rnd = Scene.from_dict({"foam": {"kind": "random", "bubbles": 8, "seed": 2}})
+    s = summary(rnd)
+    assert s["bubble_area"] is None and "different sizes" in s["bubble_area_reason"]
+    assert s["mean_bubble_area"] == pytest.approx(rnd.reference_area) and \
+        s["mean_bubble_area"] != 0.25
+    poly = summary(Scene.from_toml(SCENES / "polygons_mixed.toml"))
+    assert poly["bubble_area"] is None
+    assert poly["mean_bubble_area"] == pytest.approx(
+        np.mean([b.area for b in build(Scene.from_toml(SCENES / "polygons_mixed.toml"))[0]
+                 .bubbles]), rel=1e-9)
