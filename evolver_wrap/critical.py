@@ -202,6 +202,9 @@ def branch_end(scene: Scene) -> BranchEnd:
     from .render import T1_KINDS, rearranges
 
     if scene.kind == "lens":
+        if scene.numerics.on_detach != "stop":
+            raise SceneError("critical search: numerics.on_detach must be 'stop' (a lens "
+                             "that goes on past its detachment never ends as 'detached')")
         return DETACHMENT
     if rearranges(scene):
         return BranchEnd("t1")

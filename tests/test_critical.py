@@ -125,6 +125,9 @@ def test_refuses_bad_input(tmp_path):
         critical_velocity_search(DEFAULT_SCENE, tol=0.9, out=tmp_path)
     with pytest.raises(SceneError, match="v_lo"):
         critical_velocity_search(DEFAULT_SCENE, out=tmp_path, v_lo=3.0, v_hi=2.0)
+    with pytest.raises(SceneError, match="on_detach"):  # it would never end 'detached'
+        critical_velocity_search(DEFAULT_SCENE.with_overrides(
+            {"numerics.on_detach": "continue"}), out=tmp_path)
 
 
 def test_warm_start_source_is_the_nearest_steady_state_or_the_run_itself():
