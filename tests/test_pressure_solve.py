@@ -83,7 +83,8 @@ def _largest_rel_diff(a: np.ndarray, b: np.ndarray) -> float:
 def test_sparse_and_dense_solves_agree_on_a_random_foam_of_20(tmp_path):
     """20 bubbles, driven at V_d 2 with the default (semi-implicit) numerics for 50 steps,
     through both solves: every bubble's pressure at every report, and every time-series
-    column, agree to 1e-12 relative (measured: 2.3e-14 for the pressures)."""
+    column, agree to 1e-12 relative (measured: 2.3e-14 for the pressures at V_d 1 over
+    25 steps)."""
     sparse, dense = _run_both(random_foam(20), tmp_path, "rf")
     a, b = sparse.bubbles, dense.bubbles
     assert len(a) == len(b) and len(a) > 20
