@@ -114,14 +114,16 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_arguments(s)
     s.set_defaults(func=cmd_sweep)
 
-    c = sub.add_parser("critical", help="search the critical driving velocity: the fold of "
-                                        "the steady branch by continuation (default), or "
-                                        "bisection")
+    c = sub.add_parser("critical", help="search the critical driving velocity: the end of "
+                                        "the steady branch (a lens's detachment, by "
+                                        "continuation to the fold or bisection; a foam's "
+                                        "first T1, by bisection)")
     _common(c)
-    c.add_argument("--method", choices=("fold", "bisect"), default="fold",
+    c.add_argument("--method", choices=("fold", "bisect"), default=None,
                    help="fold: continuation along V_d from --v-start, steered by the branch "
                         "h(V) and the relaxation rates (no theory); bisect: bracket around "
-                        "the dry theory's V_c and k-section")
+                        "the dry theory's V_c (a foam: --v-lo/--v-hi) and k-section; default: "
+                        "fold for a lens, bisect for a foam (its branch ends at a T1)")
     c.add_argument("--tol", type=float, default=0.01,
                    help="stop when (v_hi - v_lo) / v_hi < tol (default 0.01)")
     c.add_argument("--v-start", type=float, default=None,
@@ -133,7 +135,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     c.add_argument("--v-lo", type=float, default=None,
                    help="bisect: initial lower end (steady)")
     c.add_argument("--v-hi", type=float, default=None,
-                   help="bisect: initial upper end (detached)")
+                   help="bisect: initial upper end (detached, or a T1 for a foam)")
     c.add_argument("--bracket", type=float, default=0.05,
                    help="bisect: initial half-width around the dry theory's V_c (0.05)")
     c.add_argument("--no-warm-start", action="store_true",

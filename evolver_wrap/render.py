@@ -55,6 +55,11 @@ DYNAMIC_BLOCKS = ["curvature", "pressure", "sweep", "motion", "junction", "wall"
                   "steady", "guard", "stepper"]
 
 
+#: Scenes of at most this many regions solve their pressures by dense Gaussian elimination
+#: (pressure.cmd: cheaper for a handful of regions, and the lens's numbers stay today's);
+#: larger ones by the sparse (envelope) Cholesky factorisation, linear in the foam's length.
+DENSE_PRESSURE_MAX = 8
+
 TOPOLOGY_FILE = "topology.json"
 
 
@@ -96,6 +101,7 @@ def effect_blocks(scene: Scene) -> list[str]:
     if scene.numerics.method == "implicit":
         blocks.insert(blocks.index("pressure"), "implicit")
     if rearranges(scene):
+        blocks.insert(blocks.index("stepper"), "wall_t1")
         blocks.insert(blocks.index("stepper"), "t1")
     return STATIC_BLOCKS + blocks
 
@@ -105,9 +111,13 @@ T1_KINDS = ("random", "polygons", "staircase")
 
 
 def rearranges(scene: Scene) -> bool:
-    """A driven dry foam of a kind that can rearrange (not the lens, not bamboo): the
-    scene's script gets the T1 block."""
-    return scene.dynamic and not scene.wet and scene.kind in T1_KINDS
+    """A driven dry foam of a kind that can rearrange (not bamboo; a lens only with
+    ``numerics.on_detach = "continue"``, whose spanning film leaves it by a wall T1): the
+    scene's script gets the T1 blocks (interior and at a boundary)."""
+    if not scene.dynamic or scene.wet:
+        return False
+    return scene.kind in T1_KINDS or (scene.kind == "lens"
+                                      and scene.numerics.on_detach == "continue")
 
 
 def build_mesh(scene: Scene) -> Mesh:
@@ -163,6 +173,7 @@ def render(scene: Scene) -> Rendered:
         "border_scale": border_segment_scale(scene),
         "implicit": implicit,
         "implicit_max_points": IMPLICIT_MAX_POINTS,
+        "pressure_dense": len(mesh.bodies) <= DENSE_PRESSURE_MAX,
     }
     return Rendered(
         datafile=env.get_template("lens.fe.j2").render(**ctx),
