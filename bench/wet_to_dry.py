@@ -301,7 +301,7 @@ def write_tables(converged: list[dict[str, Any]], meshes: list[dict[str, Any]],
         rows.append(row)
     pd.DataFrame(rows).to_csv(out_dir / "wet_to_dry.csv", index=False)
     pd.DataFrame(meshes).to_csv(out_dir / "wet_to_dry_meshes.csv", index=False)
-    lines = ["| A_PB/A_b | r | h | P_d | phi | observed order h / P_d / phi | CPU s (3 meshes) |",
+    lines = ["| A_PB/A_b | r | h | P_d | phi | observed order h / P_d / phi | CPU s (all meshes) |",
              "|---|---|---|---|---|---|---|"]
     for c in converged:
         cells = []
