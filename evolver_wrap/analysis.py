@@ -53,11 +53,11 @@ def summarise(ts: pd.DataFrame, scene: Scene, status: str, reason: str, *, steps
     For a steady run, the steady observables that are time-series columns (the lens's
     ``height``, ``phi`` and every scene's ``drive_pressure``) are the means over the last
     steady window (the values the stop rule judged); ``*_last`` are the final samples. With
-    ``steady_rule = "extrapolated"`` they are the limits extrapolated from the last three
-    window means (``*_window``: the last window's means). ``velocity`` is the imposed V_d;
-    ``bubble_velocity`` the measured mean x-velocity of the bubbles' centroids over the
-    last steady window; ``area_drift_max`` the largest relative area drift per unit time
-    over the bubbles and Plateau borders.
+    the extrapolated stop rule (``Scene.steady_rule``, a lens's default) they are the
+    limits extrapolated from the last three window means (``*_window``: the last window's
+    means). ``velocity`` is the imposed V_d; ``bubble_velocity`` the measured mean
+    x-velocity of the bubbles' centroids over the last steady window; ``area_drift_max``
+    the largest relative area drift per unit time over the bubbles and Plateau borders.
     """
     lens = scene.kind == "lens"
     out: dict[str, Any] = {"status": status, "reason": reason, "scene_hash": scene.hash()}
@@ -86,7 +86,7 @@ def summarise(ts: pd.DataFrame, scene: Scene, status: str, reason: str, *, steps
             out[f"{key}_last"] = out[key]
             out[key] = w[key]
         out["steady_change"] = w["changes"]
-        if scene.numerics.steady_rule == "extrapolated" and len(windows) >= 3:
+        if scene.steady_rule == "extrapolated" and len(windows) >= 3:
             # the steady values: the last window means plus the rest the rule estimated
             for key in judged:
                 out[f"{key}_window"] = w[key]

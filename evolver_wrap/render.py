@@ -155,6 +155,7 @@ def render(scene: Scene) -> Rendered:
         "dynamic": scene.dynamic,
         "drive": scene.drive,
         "numerics": n,
+        "steady_rule": scene.steady_rule,  # numerics.steady_rule resolved for the kind
         "blocks": effect_blocks(scene),
         "binary_hint": f"evolver-nox-{n.precision}",
         "vertex_work_reals": (DYNAMIC_VERTEX_REALS + (IMPLICIT_VERTEX_REALS if implicit else [])

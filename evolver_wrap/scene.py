@@ -50,7 +50,7 @@ class SceneError(ValueError):
 PRECISIONS = ("d", "ld", "q")
 CORNER_RULES = ("paper", "extrapolated")
 METHODS = ("explicit", "implicit")
-STEADY_RULES = ("window", "extrapolated")
+STEADY_RULES = ("auto", "window", "extrapolated")
 BORDER_MESHES = ("fixed", "radius")
 #: Largest step of the implicit method: a point moves at most this fraction of the shortest
 #: segment per step (dt * max(V_d, 1) <= IMPLICIT_MOTION_COEFF * segment_min). With the fast
@@ -59,25 +59,26 @@ BORDER_MESHES = ("fixed", "radius")
 IMPLICIT_MOTION_COEFF = 0.8
 
 #: Named numerical protocols (bench/protocols.py measures them). Each sets these keys; every
-#: other numerics key keeps its default (t_max, the paper's steady-state rule, ...). The
-#: Numerics defaults are DEFAULT_PRESET's.
+#: other numerics key keeps its default (t_max, steady_tol, steady_window, ...). The paper's
+#: keeps the paper's stop rule (window); fast and fine the lens's extrapolated one ("auto").
+#: The Numerics defaults are DEFAULT_PRESET's.
 DEFAULT_PRESET = "fast"
 PRESETS: dict[str, dict[str, Any]] = {
     # the paper's: explicit Euler, dt 1e-5, uniform segments 0.005-0.015
     "paper": {"method": "explicit", "dt": 1e-5, "segment_min": 0.005, "segment_max": 0.015,
               "end_segment_max": 0.0, "interior_segment_min": 0.0, "implicit_theta": 0.5,
-              "corner_rule": "paper"},
+              "corner_rule": "paper", "steady_rule": "window"},
     # Crank-Nicolson curvature at 40x the paper's step on a graded mesh (segments 0.004-0.008
     # at corners and walls, 0.006-0.012 between): the paper's accuracy or better at ~1/20 of
     # its CPU (bench/protocols.py)
     # corners from the end tangents (second order, see corner_rule)
     "fast": {"method": "implicit", "dt": 4e-4, "segment_min": 0.004, "segment_max": 0.012,
              "end_segment_max": 0.008, "interior_segment_min": 0.006, "implicit_theta": 0.5,
-             "corner_rule": "extrapolated"},
+             "corner_rule": "extrapolated", "steady_rule": "auto"},
     # the fast mesh halved and dt quartered: about half the spatial error
     "fine": {"method": "implicit", "dt": 1e-4, "segment_min": 0.002, "segment_max": 0.006,
              "end_segment_max": 0.004, "interior_segment_min": 0.003, "implicit_theta": 0.5,
-             "corner_rule": "extrapolated"},
+             "corner_rule": "extrapolated", "steady_rule": "auto"},
 }
 
 #: Explicit stability limit of the film step: dt <= STABILITY_COEFF * segment_min**2
@@ -245,8 +246,11 @@ class Numerics:
     steady_tol: float = 2e-3  #: relative change of height and P_d over a window
     steady_window: float = 0.2  #: time window of the steady-state test
     #: "window": the paper's test (last change of the window means < steady_tol);
-    #: "extrapolated": the change still to come, estimated from three windows (Aitken)
-    steady_rule: str = "window"
+    #: "extrapolated": the change still to come, estimated from three windows (Aitken);
+    #: "auto" (default): extrapolated for a lens (near its fold the window rule stops while
+    #: h still relaxes: +0.2..0.4 % at 0.8-0.9 V_c, bench/near_fold.py), window for the other
+    #: foams (their many noisy observables rarely pass three windows together)
+    steady_rule: str = "auto"
     report_interval: float = 1e-3  #: time between time-series rows
     dump_interval: float = 0.1  #: time between periodic dumps
     area_feedback: float = 0.0  #: k in dA/dt += k (A_target - A); 0 = off
@@ -328,6 +332,14 @@ class Scene:
     def kind(self) -> str:
         """The foam's kind: "lens", "bamboo", "staircase" or "polygons"."""
         return self.foam.kind
+
+    @property
+    def steady_rule(self) -> str:
+        """numerics.steady_rule resolved: "auto" is "extrapolated" for a lens, else "window"."""
+        rule = self.numerics.steady_rule
+        if rule == "auto":
+            return "extrapolated" if self.kind == "lens" else "window"
+        return rule
 
     @property
     def wet(self) -> bool:

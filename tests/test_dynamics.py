@@ -117,7 +117,8 @@ def test_extrapolated_stop_rule_waits_near_the_fold_and_lands_on_the_long_run(tm
     th = theory.steady_lens(0.205, v)
     x = run(base.with_overrides({"numerics.steady_rule": "extrapolated"}), tmp_path / "x",
             progress=False).summary
-    w = run(base, tmp_path / "w", progress=False).summary
+    w = run(base.with_overrides({"numerics.steady_rule": "window"}), tmp_path / "w",
+            progress=False).summary
     long = run(base.with_overrides({"numerics.steady_tol": 1e-12, "numerics.t_max": 4.4}),
                tmp_path / "long", progress=False).timeseries
     h_long = long[long["t"] >= 3.4]["height"].mean()
