@@ -35,6 +35,9 @@ CASES = {
     "dry": {"lens.area": 0.205, "drive.velocity": 2.0},
     "wet": {"lens.area": 0.205, "drive.velocity": 2.0, "plateau_borders.area_ratio": 0.01,
             "plateau_borders.contact_angle": 0.18},
+    # near the fold, where the lens's extrapolated stop rule waits longest (0.9 V_c of the
+    # largest paper lens; bench/near_fold.py: stop at t = 3.0 against the window rule's 2.6)
+    "dry_0.9Vc": {"lens.area": 0.295, "drive.velocity": 3.2364},
 }
 CHILD = """
 import json, sys

@@ -149,6 +149,25 @@ def branch(a: argparse.Namespace, extra: dict, tag: str) -> None:
     pd.DataFrame(rows).to_csv(a.out / f"near_fold_branch_{tag}.csv", index=False)
 
 
+def table(path: Path) -> str:
+    """Markdown table of a split CSV: errors in % by size and fraction, per rule."""
+    df = pd.read_csv(path)
+    rules = ("window", "extrapolated", "long")
+    head = ("| A_b | V_d/V_c | " + " | ".join(f"{r}: h | P_d | phi | t" for r in rules[:2])
+            + " | long (discretisation): h | P_d | phi |")
+    lines = [head, "|" + "---|" * (2 + 4 * 2 + 3)]
+    for (area, frac), g in df.groupby(["area", "fraction"]):
+        by = {r: g[g["rule"] == r].iloc[0] for r in rules if (g["rule"] == r).any()}
+        cells = [f"{area:g}", f"{frac:g}"]
+        for r in rules:
+            x = by[r]
+            cells += [f"{100 * x[f'{n}_err']:+.3f}" for n in ("height", "drive_pressure", "phi")]
+            if r != "long":
+                cells.append(f"{x['t_stop']:.1f}")
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--areas", type=float, nargs="+", default=list(AREAS))
@@ -160,7 +179,11 @@ def main() -> None:
     ap.add_argument("--out", type=Path, default=Path("bench/results"))
     ap.add_argument("--runs", type=Path, default=Path("runs/near_fold"))
     ap.add_argument("--branch", action="store_true", help="continuation up to the fold")
+    ap.add_argument("--table", type=Path, help="print the markdown table of a split CSV")
     a = ap.parse_args()
+    if a.table:
+        print(table(a.table))
+        return
     rows = []
     extra = {f"numerics.{kv.split('=')[0]}": float(kv.split("=")[1]) for kv in a.set}
     tag = a.preset + "".join(f"_{kv}" for kv in a.set)

@@ -184,17 +184,13 @@ def test_fold_search_refuses_bad_input(tmp_path):
         critical_velocity_search(DEFAULT_SCENE, out=tmp_path, max_runs=1)
 
 
-#: Measured 2026-12-15 at the fast numerics: -1.24 % (0.074), -0.54 % (0.131): the numerics'
-#: own fold lies below the theory's for the small lenses (REPRODUCTION.md, Fig. 8), not the
-#: search (its bracket is 0.4 % and 0.2 % wide there).
-_SMALL_LENS = pytest.mark.xfail(strict=True, reason="fast numerics' fold below the theory's "
-                                "for small lenses (discretisation), see REPRODUCTION.md Fig. 8")
-
-
+#: Measured 2026-12-17, default numerics (the lens's extrapolated stop rule): 0.074 6.0893
+#: (-0.16 %), 0.131 4.7981 (-0.035 %). With the window rule (before) they missed (-1.24 %,
+#: -0.54 %); the numerics' own fold is within 0.05 % of the theory's (bench/near_fold.py
+#: --branch: A_b 0.074 steady up to 0.998 V_c), see REPRODUCTION.md, Fig. 8.
 @pytest.mark.slow
 @pytest.mark.evolver
-@pytest.mark.parametrize("area", [pytest.param(0.074, marks=_SMALL_LENS),
-                                  pytest.param(0.131, marks=_SMALL_LENS), 0.205, 0.295])
+@pytest.mark.parametrize("area", [0.074, 0.131, 0.205, 0.295])
 def test_dry_fold_within_half_a_percent_of_the_theory(area, tmp_path, request):
     """Issue 15's acceptance: tol 0.01 from V_d = 1 (no theory), default numerics (about
     9 min for the four: only with ``pytest -m slow``)."""
