@@ -23,10 +23,14 @@ SCENES = Path(__file__).resolve().parent.parent / "scenes"
 #: Today's lens numbers, recorded on main at 247cae8 before the topology layer existed
 #: (`evolver-wrap run scenes/standard_dry.toml`, default numerics; and the static lens).
 MAIN_STATIC_HEIGHT = 0.500342117557304
-# (the second-order default numerics of issue 14; before: h 0.446036668067633,
-# phi 0.353218577649246, P_d 2.59048480641024)
-MAIN_V2 = {"height": 0.446216160175844, "phi": 0.351677671671163,
-           "drive_pressure": 2.58416749128519}
+# (the second-order default numerics of issue 14 with the lens's extrapolated stop rule,
+# measured 2026-12-17 by bench/cost_vs_commit.py: the Aitken limit of the last three windows,
+# against the theory h +0.005 %, P_d +0.006 %, phi +0.022 %. With the window rule it was
+# h 0.446216160175844, phi 0.351677671671163, P_d 2.58416749128519 (h -2.2e-4, phi +8.7e-4,
+# P_d -5.1e-6 relative since: the window means of a run still relaxing); before issue 14:
+# h 0.446036668067633, phi 0.353218577649246, P_d 2.59048480641024)
+MAIN_V2 = {"height": 0.446119093191519, "phi": 0.351983629406006,
+           "drive_pressure": 2.58415434125102}
 
 
 def foam(kind: str, drive: float | None = None, wet: bool = False, **kw) -> Scene:
