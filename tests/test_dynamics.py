@@ -93,6 +93,26 @@ def test_run_directory_is_complete(steady_run):
             "n_vertices"} <= cols
 
 
+def test_default_stop_rule_is_extrapolated_for_a_lens_only():
+    """steady_rule "auto": a lens stops on the estimated rest (near the fold the window rule
+    stops with h still relaxing, bench/near_fold.py); other foams and the paper's protocol
+    keep the window rule."""
+    from evolver_wrap.render import render
+    from evolver_wrap.scene import DEFAULT_SCENE, Scene
+
+    def rule(scene: Scene) -> tuple[str, bool]:
+        return scene.steady_rule, "steady_rest(" in render(scene).script
+
+    assert DEFAULT_SCENE.numerics.steady_rule == "auto"
+    assert rule(DEFAULT_SCENE) == ("extrapolated", True)
+    assert rule(DEFAULT_SCENE.with_overrides({"numerics.preset": "paper"})) == ("window", False)
+    bamboo = Scene.from_dict({"foam": {"kind": "bamboo", "bubbles": 3, "bubble_area": 0.25},
+                              "drive": {"velocity": 1.0}})
+    assert rule(bamboo) == ("window", False)
+    assert rule(bamboo.with_overrides({"numerics.steady_rule": "extrapolated"}))[1]
+    assert not rule(DEFAULT_SCENE.with_overrides({"numerics.steady_rule": "window"}))[1]
+
+
 def test_aitken_limit_of_a_geometric_approach():
     from evolver_wrap.analysis import aitken_limit
 
