@@ -1,26 +1,30 @@
 #!/usr/bin/env python3
 """Mesh and step independence of the T1s (issue 13): the time of the first T1 and the
-number of T1s in [0, T] when the segments and dt are halved.
+number of T1s in [0, T] when the segments and dt are refined.
 
-The default (``fast``) mesh and step are scaled by a factor f (segment_min, segment_max,
-end_segment_max, interior_segment_min and dt all times f). Two series:
+The default (``fast``) mesh is scaled by a factor f (segment_min, segment_max,
+end_segment_max, interior_segment_min times f) and dt by a factor g. Halving both (g = f =
+0.5) is not possible with the implicit (Crank-Nicolson, theta 0.5) step: it doubles
+dt / segment_min^2 and the staircase ends in ``mesh_oscillation`` at t = 0.003, in the
+start-up (measured). So the ladder is g = f^2 (the ``fine`` preset's rule: mesh halved, dt
+quartered), and dt alone halved on the default mesh (f = 1, g = 0.5). Two series:
 
 * ``tied``: t1_length = segment_max (the default: the threshold is refined with the mesh);
 * ``fixed``: t1_length held at the f = 1 value (0.012) while the mesh is refined.
 
 Each run also gives two mesh-independent readings of the swapped film's shrinking, from
 ``films.csv``: the time it crosses a fixed length L* (``t_cross``, L* = 0.03, above every
-threshold) and the time its length, extrapolated linearly from the last reports before the
-T1, would reach 0 (``t_zero``).
+threshold) and the time its length, extrapolated linearly from the last ten reports before
+the T1, would reach 0 (``t_zero``).
 
-Cases: the three-bubble staircase (A = 0.3, V_d = 15, dt 2e-4 at f = 1, to t = 0.25: one
+Cases: the three-bubble staircase (A = 0.3, V_d = 15, dt 2e-4 at g = 1, to T = 0.25: one
 interior then one wall T1) and the random foam (20 bubbles, seed 1, polydispersity 0.2,
-V_d = 10, dt 2e-4 at f = 1, to T = 0.6: six T1s by then). The random foam's start removes
-films shorter than 3 segment_max by T1s on the polygons; that length is held at its f = 1
-value (3 x 0.012) so that every resolution starts from the same foam.
+V_d = 10, dt 2e-4 at g = 1, to T = 0.3: two interior T1s by then; to t = 1, six). The random
+foam's start removes films shorter than 3 segment_max by T1s on the polygons; that length
+is held at its f = 1 value (3 x 0.012) so that every resolution starts from the same foam.
 
-    python bench/t1_convergence.py                 # f = 1, 0.5 (tied, fixed), both cases
-    python bench/t1_convergence.py --quarter       # + the staircase at f = 0.25
+    python bench/t1_convergence.py                 # f = 1 (g = 1, 0.5), f = 0.5 (g = 0.25)
+    python bench/t1_convergence.py --quarter       # + the staircase at f = 0.25, g = 1/16
     python bench/t1_convergence.py --replot        # table and figure again from the CSV
 
 Writes ``t1_convergence.csv``, ``.md`` and ``.png`` to ``--out``; runs go to ``--runs``.
@@ -50,15 +54,16 @@ CASES: dict[str, tuple[dict[str, Any], float]] = {
     "staircase": ({"foam": {"kind": "staircase", "bubbles": 3, "bubble_area": 0.3},
                    "drive": {"velocity": 15.0}}, 0.25),
     "random20": ({"foam": {"kind": "random", "bubbles": 20, "seed": 1, "polydispersity": 0.2},
-                  "drive": {"velocity": 10.0}}, 0.6),
+                  "drive": {"velocity": 10.0}}, 0.3),
 }
 DT = 2e-4
 
 
-def scene_for(case: str, f: float, series: str) -> Scene:
+def scene_for(case: str, f: float, g: float, series: str) -> Scene:
     data, t_max = CASES[case]
     base = Scene.from_dict({**data, "numerics": {"dt": DT}}).numerics
     num = {k: getattr(base, k) * f for k in SCALED}
+    num["dt"] = DT * g
     num.update(t_max=t_max, dump_interval=0.05)
     num["t1_length"] = FIXED_T1_LENGTH if series == "fixed" else 0.0
     return Scene.from_dict({**data, "numerics": num})
@@ -83,10 +88,10 @@ def film_readings(r: Any, t_first: float) -> tuple[float, float]:
     return t_cross, float(-icpt / slope) if slope < 0 else float("nan")
 
 
-def measure(case: str, f: float, series: str, runs: Path) -> dict[str, Any]:
+def measure(case: str, f: float, g: float, series: str, runs: Path) -> dict[str, Any]:
     random_foam.SHORTEST_FILM_SEGMENTS = 3.0 / f  # the same start at every f
-    scene = scene_for(case, f, series)
-    r = run(scene, runs / f"{case}_{series}_f{f:g}", overwrite=True, progress=False)
+    scene = scene_for(case, f, g, series)
+    r = run(scene, runs / f"{case}_{series}_f{f:g}_g{g:g}", overwrite=True, progress=False)
     random_foam.SHORTEST_FILM_SEGMENTS = 3.0
     s = r.summary
     t_first = s.get("t_first_t1")
@@ -95,7 +100,8 @@ def measure(case: str, f: float, series: str, runs: Path) -> dict[str, Any]:
     t1 = pd.read_csv(r.path / "t1.csv") if (r.path / "t1.csv").exists() else pd.DataFrame()
     times = " ".join(f"{t:.4f}" for t in t1["t"]) if len(t1) else ""
     n = scene.numerics
-    return {"case": case, "series": series, "f": f, "dt": n.dt, "segment_max": n.segment_max,
+    return {"case": case, "series": series, "f": f, "g": g, "dt": n.dt,
+            "segment_max": n.segment_max,
             "t1_length": n.t1_threshold, "status": s["status"], "cpu_s": s.get("cpu_s"),
             "t_first_t1": t_first, "n_t1": int(s.get("n_t1") or 0),
             "n_refused": int(s.get("n_t1_refused") or 0), "t_cross": t_cross,
@@ -106,20 +112,20 @@ def with_changes(df: pd.DataFrame) -> pd.DataFrame:
     """Relative changes against the f = 1 run of the same case."""
     df = df.copy()
     for q in ("t_first_t1", "n_t1", "t_cross", "t_zero"):
-        ref = df[df["f"] == 1.0].set_index("case")[q]
+        ref = df[(df["f"] == 1.0) & (df["g"] == 1.0)].set_index("case")[q]
         df[f"d_{q}"] = [(v - ref.get(c, np.nan)) / ref.get(c, np.nan)
                         for c, v in zip(df["case"], df[q], strict=True)]
     return df
 
 
 def table(df: pd.DataFrame) -> str:
-    head = ("| case | series | f | dt | segment_max | t1_length | CPU s | t_first_t1 | "
+    head = ("| case | series | f | dt/dt_1 | dt | segment_max | t1_length | CPU s | t_first_t1 | "
             "change | n_t1 in [0,T] | change | t_cross (L=0.03) | change | t_zero (extrap.) "
             "| change | status | T1 times |")
-    rows = [head, "|" + "---|" * 17]
+    rows = [head, "|" + "---|" * 18]
     for r in df.itertuples(index=False):
         rows.append(
-            f"| {r.case} | {r.series} | {r.f:g} | {r[3]:.1e} | {r.segment_max:.4f} | "
+            f"| {r.case} | {r.series} | {r.f:g} | {r.g:g} | {r[4]:.1e} | {r.segment_max:.4f} | "
             f"{r.t1_length:.4f} | {r.cpu_s:.1f} | {r.t_first_t1:.4f} | "
             f"{100 * r.d_t_first_t1:+.2f} % | {r.n_t1} | {100 * r.d_n_t1:+.1f} % | "
             f"{r.t_cross:.4f} | {100 * r.d_t_cross:+.2f} % | {r.t_zero:.4f} | "
@@ -133,14 +139,17 @@ def plot(df: pd.DataFrame, path: Path) -> None:
     import matplotlib.pyplot as plt
     fig, axes = plt.subplots(1, 2, figsize=(10, 4))
     for ax, (case, g) in zip(axes, df.groupby("case"), strict=False):
-        for series, h in g.groupby("series"):
+        ladder = g[np.isclose(g["g"], g["f"] ** 2)]
+        for series, h in ladder.groupby("series"):
             h = h.sort_values("f")
-            ax.plot(h["f"], h["t_first_t1"], "o-", label=f"t_first_t1 ({series})")
-        h = g[g["series"] != "fixed"].sort_values("f")
-        ax.plot(h["f"], h["t_cross"], "s--", label=f"t_cross L={L_CROSS}")
+            ax.plot(h["f"], h["t_first_t1"], "o-", label=f"t_first_t1, t1_length {series}")
+        h = ladder[ladder["series"] == "tied"].sort_values("f")
+        ax.plot(h["f"], h["t_cross"], "s--", label=f"t_cross (L = {L_CROSS})")
         ax.plot(h["f"], h["t_zero"], "^--", label="t_zero (extrapolated)")
+        d = g[(g["f"] == 1.0) & (g["g"] < 1.0)]
+        ax.plot(d["f"], d["t_first_t1"], "kx", ms=9, label="t_first_t1, dt only halved")
         ax.set_xscale("log", base=2)
-        ax.set_xlabel("mesh and step factor f")
+        ax.set_xlabel("mesh factor f (dt factor f^2)")
         ax.set_ylabel("t")
         ax.set_title(case)
         ax.legend(fontsize=7)
@@ -169,27 +178,28 @@ def main(argv: list[str] | None = None) -> int:
     a.out.mkdir(parents=True, exist_ok=True)
     csv = a.out / "t1_convergence.csv"
     if a.replot:
-        print(write(pd.read_csv(csv).iloc[:, :15], a.out))
+        print(write(pd.read_csv(csv).iloc[:, :16], a.out))
         return 0
-    jobs = [(c, 1.0, "tied") for c in CASES] + [(c, 0.5, s) for c in CASES
-                                                 for s in ("tied", "fixed")]
+    jobs = [(c, 1.0, g, "tied") for c in CASES for g in (1.0, 0.5)]
+    jobs += [("staircase", 0.5, 0.25, s) for s in ("tied", "fixed")]
+    jobs += [("random20", 0.5, 0.25, "tied")]
     if a.quarter:
-        jobs += [("staircase", 0.25, "tied"), ("staircase", 0.25, "fixed")]
+        jobs += [("staircase", 0.25, 1 / 16, s) for s in ("tied", "fixed")]
     if a.only:
         jobs = [j for j in jobs if j[0] == a.only]
     rows: list[dict[str, Any]] = []
-    old = pd.read_csv(csv).iloc[:, :15] if csv.exists() else pd.DataFrame()
+    old = pd.read_csv(csv).iloc[:, :16] if csv.exists() else pd.DataFrame()
     for job in jobs:
         rows.append(measure(*job, a.runs))
         print(rows[-1], flush=True)
         df = pd.DataFrame(rows)
         if len(old):  # keep the rows of other cases / factors from earlier runs
-            key = set(zip(df["case"], df["series"], df["f"], strict=True))
-            keep = [k not in key for k in zip(old["case"], old["series"], old["f"],
-                                              strict=True)]
+            cols = ["case", "series", "f", "g"]
+            key = set(df[cols].itertuples(index=False, name=None))
+            keep = [k not in key for k in old[cols].itertuples(index=False, name=None)]
             df = pd.concat([old[keep], df], ignore_index=True)
-        md = write(df.sort_values(["case", "series", "f"], ascending=[True, False, False]),
-                   a.out)
+        md = write(df.sort_values(["case", "series", "f", "g"],
+                                  ascending=[True, False, False, False]), a.out)
     print(md)
     return 0
 
