@@ -25,6 +25,7 @@ is held at its f = 1 value (3 x 0.012) so that every resolution starts from the 
 
     python bench/t1_convergence.py                 # f = 1 (g = 1, 0.5), f = 0.5 (g = 0.25)
     python bench/t1_convergence.py --quarter       # + the staircase at f = 0.25, g = 1/16
+    python bench/t1_convergence.py --job random20,0.5,0.25,fixed   # one run
     python bench/t1_convergence.py --replot        # table and figure again from the CSV
 
 Writes ``t1_convergence.csv``, ``.md`` and ``.png`` to ``--out``; runs go to ``--runs``.
@@ -173,6 +174,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--runs", type=Path, default=Path("/tmp/t1_convergence_runs"))
     p.add_argument("--quarter", action="store_true", help="+ the staircase at f = 0.25")
     p.add_argument("--only", choices=sorted(CASES), help="one case only")
+    p.add_argument("--job", action="append", default=[],
+                   help="one run only, CASE,f,g,SERIES (e.g. random20,0.5,0.25,fixed); repeatable")
     p.add_argument("--replot", action="store_true")
     a = p.parse_args(argv)
     a.out.mkdir(parents=True, exist_ok=True)
@@ -187,6 +190,9 @@ def main(argv: list[str] | None = None) -> int:
         jobs += [("staircase", 0.25, 1 / 16, s) for s in ("tied", "fixed")]
     if a.only:
         jobs = [j for j in jobs if j[0] == a.only]
+    if a.job:
+        jobs = [(c, float(f), float(g), series)
+                for c, f, g, series in (j.split(",") for j in a.job)]
     rows: list[dict[str, Any]] = []
     old = pd.read_csv(csv).iloc[:, :16] if csv.exists() else pd.DataFrame()
     for job in jobs:

@@ -127,7 +127,9 @@ def test_random_foam_t1s_are_not_undone(foam_run):
 
 @pytest.mark.evolver
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="measured: MEASURED")
+@pytest.mark.xfail(strict=True, reason=(
+    "measured: 4.8e-4 per unit time (bubble 1, t in [0.04, 0.15]) at dt 2e-4, 2.0e-4 at dt 1e-4: "
+    "the step's O(dt) area error, not the T1s (test below); area_feedback = 0 restores nothing"))
 def test_random_foam_areas_do_not_drift_once_the_moved_area_is_paid_back(foam_run):
     """Largest |d(A/A_0)/dt| over the stretches between the T1s (each from one payback
     after a T1), every bubble: below 1e-4 per unit time."""
