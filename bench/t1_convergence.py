@@ -141,8 +141,9 @@ def plot(df: pd.DataFrame, path: Path) -> None:
     fig, axes = plt.subplots(1, 2, figsize=(10, 4))
     for ax, (case, g) in zip(axes, df.groupby("case"), strict=False):
         ladder = g[np.isclose(g["g"], g["f"] ** 2)]
+        base = ladder[ladder["f"] == 1.0]  # f = 1: t1_length 0.012 in both series
         for series, h in ladder.groupby("series"):
-            h = h.sort_values("f")
+            h = pd.concat([base, h[h["f"] < 1.0]]).sort_values("f")
             ax.plot(h["f"], h["t_first_t1"], "o-", label=f"t_first_t1, t1_length {series}")
         h = ladder[ladder["series"] == "tied"].sort_values("f")
         ax.plot(h["f"], h["t_cross"], "s--", label=f"t_cross (L = {L_CROSS})")

@@ -147,3 +147,17 @@ def test_random_foam_area_drift_is_the_time_step_error(foam_run, foam_run_half_d
     d2 = max(_drift(foam_run_half_dt, 0.3).values())
     print("largest area drift per unit time to t = 0.3, dt and dt / 2:", d1, d2)
     assert d2 < 0.6 * d1
+
+
+def test_the_flip_flop_check_sees_a_swap_undone_and_a_film_swapped_twice():
+    cols = ["t", "kind", "film", "regions_before", "regions_after"]
+    undone = pd.DataFrame([(0.1, "wall", 4, "bubble_1|bubble_3", "driving|wall_top"),
+                           (0.12, "wall", 9, "driving|wall_top", "bubble_3|bubble_1")],
+                          columns=cols)
+    twice = pd.DataFrame([(0.1, "interior", 7, "bubble_1|bubble_2", "bubble_3|bubble_4"),
+                          (0.13, "interior", 7, "bubble_3|bubble_4", "bubble_5|bubble_6")],
+                         columns=cols)
+    apart = twice.assign(t=[0.1, 0.2])
+    assert flip_flops(undone) == [(0.1, 0.12, 4)]
+    assert flip_flops(twice) == [(0.1, 0.13, 7)]
+    assert flip_flops(apart) == []
