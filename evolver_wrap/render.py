@@ -86,8 +86,11 @@ def environment() -> jinja2.Environment:
 def effect_blocks(scene: Scene) -> list[str]:
     """The script blocks a scene calls for (a static scene gets no stepping blocks; a dry
     one no Plateau-border blocks)."""
+    static = list(STATIC_BLOCKS)
+    if scene.obstacle is not None:  # its force is reported: before the report block
+        static.insert(static.index("report"), "obstacle")
     if not scene.dynamic:
-        return list(STATIC_BLOCKS)
+        return static
     blocks = list(DYNAMIC_BLOCKS)
     if scene.kind == "lens":
         blocks.insert(blocks.index("steady") + 1, "detach")
@@ -97,7 +100,7 @@ def effect_blocks(scene: Scene) -> list[str]:
         blocks.insert(blocks.index("pressure"), "implicit")
     if rearranges(scene):
         blocks.insert(blocks.index("stepper"), "t1")
-    return STATIC_BLOCKS + blocks
+    return static + blocks
 
 
 #: Foam kinds whose films can shrink away between two junctions (T1s rendered).
@@ -163,6 +166,7 @@ def render(scene: Scene) -> Rendered:
         "border_scale": border_segment_scale(scene),
         "implicit": implicit,
         "implicit_max_points": IMPLICIT_MAX_POINTS,
+        "obstacle": scene.obstacle,
     }
     return Rendered(
         datafile=env.get_template("lens.fe.j2").render(**ctx),

@@ -17,6 +17,8 @@ TOML sections and keys::
                                random: a seeded Voronoi foam of ``bubbles`` bubbles
                                filling 0 <= x <= length (0: 0.1 H per bubble), areas
                                spread by ``polydispersity`` (relative standard deviation)
+    [obstacle]  x, y, radius   a fixed circular obstacle inside the foam (kinds random and
+                               polygons, dry; films meet it at 90 degrees and slide on it)
     [lens]      area           A_b, lens area (a scene with [lens] and no [foam] is a lens)
     [drive]     velocity       V_d = (1/H) dA/dt of the driving bubble; omit the section
                                for a static scene (equilibrium only)
@@ -209,6 +211,21 @@ def _polygons(value: Any) -> tuple[tuple[tuple[float, float], ...], ...]:
     return tuple(out)
 
 
+#: Kinds that can hold an obstacle, and the least gap between it and a wall (units of H).
+OBSTACLE_KINDS = ("random", "polygons")
+OBSTACLE_WALL_GAP = 0.05
+
+
+@dataclass(frozen=True)
+class Obstacle:
+    """A fixed circular obstacle (a disc) in the channel: centre (x, y), radius. Films meet
+    it at 90 degrees and slide on it; it is not a region (the gas is bounded by it)."""
+
+    x: float = 0.0
+    y: float = 0.5
+    radius: float = 0.15
+
+
 @dataclass(frozen=True)
 class Drive:
     velocity: float = 2.0  #: V_d = (1/H) dA/dt of the driving bubble
@@ -317,6 +334,7 @@ class Scene:
     drive: Drive | None = field(default_factory=Drive)
     plateau_borders: PlateauBorders | None = None
     numerics: Numerics = field(default_factory=Numerics)
+    obstacle: Obstacle | None = None
 
     # ------------------------------------------------------------------ properties
     @property
@@ -346,13 +364,16 @@ class Scene:
         if self.wet:
             d["plateau_borders"] = dataclasses.asdict(self.plateau_borders)
         d["numerics"] = dataclasses.asdict(self.numerics)
+        if self.obstacle is not None:  # absent from every scene without one (hash unchanged)
+            d["obstacle"] = dataclasses.asdict(self.obstacle)
         return d
 
     @classmethod
     def from_dict(cls, data: dict[str, Any], source: str = "scene") -> Scene:
         """Build and validate a scene; unknown sections or keys are errors."""
         sections = {"channel": Channel, "foam": Foam, "lens": Lens, "drive": Drive,
-                    "plateau_borders": PlateauBorders, "numerics": Numerics}
+                    "plateau_borders": PlateauBorders, "numerics": Numerics,
+                    "obstacle": Obstacle}
         unknown = set(data) - set(sections)
         if unknown:
             raise SceneError(
@@ -377,6 +398,9 @@ class Scene:
                 )
             if name == "numerics":
                 values = _with_preset(values, source)
+            if name == "obstacle" and set(allowed) - set(values):
+                raise SceneError(f"{source}: [obstacle] needs x, y and radius (missing: "
+                                 f"{sorted(f'obstacle.{k}' for k in set(allowed) - set(values))})")
             kwargs = {k: _coerce(f"{name}.{k}", v, allowed[k].type) for k, v in values.items()}
             parts[name] = kind(**kwargs)
         if "drive" not in parts:
@@ -493,6 +517,32 @@ class Scene:
                f"[{lo * h * h:g}, {hi * h * h:g}], i.e. length in "
                f"[{lo * h * f.bubbles:g}, {hi * h * f.bubbles:g}] for {f.bubbles} bubbles")
 
+    def _validate_obstacle(self) -> None:
+        ob, h = self.obstacle, self.channel.width
+        assert ob is not None
+        if self.kind not in OBSTACLE_KINDS:
+            raise SceneError(f"[obstacle]: only for foam.kind in {list(OBSTACLE_KINDS)}, not "
+                             f"{self.kind!r}")
+        if self.wet:
+            raise SceneError("[obstacle]: dry foams only (plateau_borders.area_ratio = 0): "
+                             "Plateau borders at the obstacle are not written")
+        gap = OBSTACLE_WALL_GAP * h
+        _check("obstacle.y", ob.y, gap < ob.y < h - gap,
+               f"in ({gap:g}, {h - gap:g}) (inside the channel, {OBSTACLE_WALL_GAP:g} H clear "
+               "of the walls)")
+        top = min(ob.y, h - ob.y) - gap
+        _check("obstacle.radius", ob.radius, 0 < ob.radius <= top,
+               f"in (0, {top:.4g}] so that the obstacle at y = {ob.y:g} stays "
+               f"{OBSTACLE_WALL_GAP:g} H clear of both walls")
+        if self.kind == "random":
+            length = random_length(self.foam, h)
+            lo, hi = ob.radius + gap, length - ob.radius - gap
+            _check("obstacle.x", ob.x, lo < hi and lo <= ob.x <= hi,
+                   f"in [{lo:.4g}, {hi:.4g}] (inside the foam, 0 <= x <= foam length "
+                   f"{length:g}, {OBSTACLE_WALL_GAP:g} H clear of its ends)")
+        else:
+            _check("obstacle.x", ob.x, math.isfinite(ob.x), "a finite number inside the foam")
+
     # ------------------------------------------------------------------ validation
     def validate(self) -> None:
         """Refuse values outside their allowed range, naming the key and the range."""
@@ -506,6 +556,8 @@ class Scene:
                    f"(static height below 0.975 H)")
         else:
             self._validate_foam()
+        if self.obstacle is not None:
+            self._validate_obstacle()
         if self.drive is not None:
             v = self.drive.velocity
             _check("drive.velocity", v, 0 <= v <= 100 and math.isfinite(v), "in [0, 100]")

@@ -20,7 +20,7 @@ named ``<left>|<right>`` from the region names. Plateau borders (wet scenes) are
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -39,6 +39,15 @@ from ..geometry import (
 )
 from ..topology import OUTSIDE, Film, Observable, Region, Topology
 from .common import channel_observables, corners_of, segment_target
+from .obstacle import (
+    OBSTACLE,
+    Disc,
+    add_obstacle,
+    exact_area,
+    obstacle_regions,
+    open_facets,
+    wrap_volconst,
+)
 
 if TYPE_CHECKING:
     from ..scene import Scene
@@ -77,7 +86,10 @@ class FoamGraph:
     junctions: list[int]
     bottom_regions: list[tuple[int, int, int]]  # (contact a, contact b, region) along y = 0
     top_regions: list[tuple[int, int, int]]  # (contact a, contact b, region) along y = H
-    areas: dict[int, float]  # region id -> polygon area
+    areas: dict[int, float]  # region id -> polygon area (exact: arcs of an obstacle counted)
+    # (contact E, contact S, region) along an obstacle (see builders/obstacle.py)
+    obstacle_regions: list[tuple[int, int, int]] = field(default_factory=list)
+    disc: Disc | None = None
 
 
 def region_of_bubble(k: int) -> int:
@@ -85,8 +97,11 @@ def region_of_bubble(k: int) -> int:
     return k + 1
 
 
-def foam_graph(polygons: list[list[Point]], width: float) -> FoamGraph:
-    """Films, junctions and wall contacts of bubbles given as polygons (see module doc)."""
+def foam_graph(polygons: list[list[Point]], width: float, disc: Disc | None = None
+               ) -> FoamGraph:
+    """Films, junctions and wall contacts of bubbles given as polygons (see module doc);
+    with an obstacle ``disc``, corners on its circle are contacts on it and a bubble's
+    sides between two of them stand for arcs of the obstacle."""
     tol = SNAP * width
     xy: list[Point] = []
     index: dict[tuple[int, int], int] = {}
@@ -114,7 +129,7 @@ def foam_graph(polygons: list[list[Point]], width: float) -> FoamGraph:
         a = _area([xy[p] for p in pts])
         if a < 0:
             pts.reverse()
-        areas[region_of_bubble(k)] = abs(a)
+        areas[region_of_bubble(k)] = exact_area([xy[p] for p in pts], disc, width)
         for u, v in zip(pts, pts[1:] + pts[:1], strict=True):
             if (u, v) in directed:
                 raise _error(f"bubbles {directed[(u, v)] - 1} and {k} overlap (both have the "
@@ -125,10 +140,12 @@ def foam_graph(polygons: list[list[Point]], width: float) -> FoamGraph:
             on_wall[v] = BOTTOM
         elif y == width:
             on_wall[v] = TOP
+        elif disc is not None and disc.on((_, y), width):
+            on_wall[v] = OBSTACLE
     # classify sides: shared (film), on a wall, or the foam's boundary
     pieces: list[tuple[int, int, int, int]] = []  # (u, v, left, right)
     boundary: dict[int, tuple[int, int]] = {}  # u -> (v, region) of unshared sides
-    wall_side: dict[int, list[tuple[int, int, int]]] = {BOTTOM: [], TOP: []}
+    wall_side: dict[int, list[tuple[int, int, int]]] = {BOTTOM: [], TOP: [], OBSTACLE: []}
     for (u, v), r in directed.items():
         if (v, u) in directed:
             if r < directed[(v, u)]:
@@ -213,7 +230,13 @@ def foam_graph(polygons: list[list[Point]], width: float) -> FoamGraph:
         raise _error("a closed film with no junction (a bubble inside another)")
     bottom = _wall_regions(xy, contacts, wall_side[BOTTOM], BOTTOM)
     top = _wall_regions(xy, contacts, wall_side[TOP], TOP)
-    return FoamGraph(xy, chains, contacts, junctions, bottom, top, areas)
+    around = []
+    if disc is not None:
+        try:
+            around = obstacle_regions(xy, set(contacts), wall_side[OBSTACLE])
+        except (KeyError, ValueError) as exc:
+            raise _error(f"the bubbles do not close round the obstacle ({exc})") from exc
+    return FoamGraph(xy, chains, contacts, junctions, bottom, top, areas, around, disc)
 
 
 def _wall_regions(xy: list[Point], contacts: dict[int, int],
@@ -291,7 +314,7 @@ def dry_mesh(g: FoamGraph, width: float, segment: float, n_bubbles: int
         if v in g.wall_contacts:
             wall = g.wall_contacts[v]
             vmap[v] = m.add_vertex(x, y, WALL_CONTACT, constraint=wall,
-                                   wpsi=math.pi / 2 if wall == BOTTOM else -math.pi / 2)
+                                   wpsi=-math.pi / 2 if wall == TOP else math.pi / 2)
         else:
             vmap[v] = m.add_vertex(x, y, JUNCTION)
     chains, films = film_table(g, names)
@@ -308,7 +331,21 @@ def dry_mesh(g: FoamGraph, width: float, segment: float, n_bubbles: int
                     key=lambda v: g.xy[v][0])
     x0 = min(x for x, _ in g.xy) - UPSTREAM_LENGTH * width
     closing_walls(m, x0, width, vmap[first_bottom], vmap[first_top], DRIVING)
-    m.close_regions({DRIVING: 0.0, **g.areas})
+    areas = {DRIVING: 0.0, **g.areas}
+    wrap = 0
+    if g.disc is not None:
+        try:
+            wrap = add_obstacle(m, g.disc, [(vmap[e], vmap[s], r)
+                                            for e, s, r in g.obstacle_regions])
+        except ValueError as exc:
+            raise _error(str(exc)) from exc
+    m.close_regions(areas)
+    if wrap:
+        try:
+            open_facets(m, [(vmap[e], vmap[s], r) for e, s, r in g.obstacle_regions])
+        except ValueError as exc:
+            raise _error(str(exc)) from exc
+        next(b for b in m.bodies if b["id"] == wrap)["volconst"] = wrap_volconst(g.disc)
     set_area_as_built(m, DRIVING)
     return m, films
 
@@ -353,9 +390,12 @@ def foam_topology(kind: str, m: Mesh, films: list[Film], n_bubbles: int,
 
 def build_polygons(scene: Scene, polygons: list[list[Point]], kind: str
                    ) -> tuple[Topology, Mesh]:
-    """Topology and mesh of a foam of the given bubble polygons (dry or wet)."""
+    """Topology and mesh of a foam of the given bubble polygons (dry or wet; an obstacle's
+    arcs as sides between points on its circle)."""
+    from .obstacle import disc_of
+
     width = scene.channel.width
-    g = foam_graph(polygons, width)
+    g = foam_graph(polygons, width, disc_of(scene))
     seg = segment_target(scene)
     if scene.wet:
         from .wet import wet_mesh
@@ -364,7 +404,12 @@ def build_polygons(scene: Scene, polygons: list[list[Point]], kind: str
     else:
         m, films = dry_mesh(g, width, seg, len(polygons))
         borders = []
-    return foam_topology(kind, m, films, len(polygons), borders), m
+    topo = foam_topology(kind, m, films, len(polygons), borders)
+    if g.disc is not None:
+        from .obstacle import obstacle_observables
+
+        topo.observables += obstacle_observables()
+    return topo, m
 
 
 def polygons_from_datafile(path: Path) -> list[list[Point]]:

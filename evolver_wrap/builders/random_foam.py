@@ -17,6 +17,12 @@ the cells' areas as built (after the short films are removed), and Evolver's min
 relaxes the straight-sided start to equilibrium at them.
 
 Bubbles are numbered from upstream (by the x of their centre).
+
+With an ``[obstacle]`` the bubbles are built round it: no centre inside the disc, every
+cell is clipped by the disc (its arc stands as a chord between the two points where the
+cell's sides cross the circle, see :mod:`.obstacle`), the Lloyd centroids and the power
+weights use the clipped cells' exact areas, and a short film at the obstacle is removed by
+the same T1 as at a wall (the new side is a piece of the obstacle's circle).
 """
 
 from __future__ import annotations
@@ -28,6 +34,7 @@ import numpy as np
 
 from ..geometry import Mesh
 from ..topology import Topology
+from .obstacle import Disc, clip, disc_of, exact_area
 from .polygons import build_polygons
 
 if TYPE_CHECKING:
@@ -44,7 +51,7 @@ SHORTEST_FILM_SEGMENTS = 3.0
 
 
 def _cells(centres: np.ndarray, length: float, width: float,
-           weights: np.ndarray | None = None) -> list[np.ndarray]:
+           weights: np.ndarray | None = None, disc: Disc | None = None) -> list[np.ndarray]:
     """The power (weighted Voronoi) cells of ``centres`` clipped to the rectangle (by
     mirroring), each an (n, 2) array of its corners, counter-clockwise; weights 0 give the
     Voronoi cells. A cell is the set of points x with |x - c_i|^2 - w_i smallest; its
@@ -80,7 +87,13 @@ def _cells(centres: np.ndarray, length: float, width: float,
         c[:, 0] = np.clip(c[:, 0], 0.0, length)
         c[:, 1] = np.clip(c[:, 1], 0.0, width)
         mid = c.mean(axis=0)
-        out.append(c[np.argsort(np.arctan2(c[:, 1] - mid[1], c[:, 0] - mid[0]))])
+        c = c[np.argsort(np.arctan2(c[:, 1] - mid[1], c[:, 0] - mid[0]))]
+        if disc is not None:
+            try:
+                c = clip(c, disc)
+            except ValueError as exc:
+                raise ValueError(f"bubble {i + 1}: {exc}") from exc
+        out.append(c)
     return out
 
 
@@ -93,31 +106,53 @@ def _area_centroid(p: np.ndarray) -> tuple[float, np.ndarray]:
 
 
 def random_cells(n: int, length: float, width: float, seed: int,
-                 polydispersity: float = 0.0) -> list[np.ndarray]:
+                 polydispersity: float = 0.0, disc: Disc | None = None) -> list[np.ndarray]:
     """The n cells of a seeded foam of the rectangle, upstream first (ordered by centroid
     x): Lloyd-relaxed Voronoi cells, or with ``polydispersity`` > 0 power cells whose
     weights are adjusted until each cell has its target area (lognormal, of that relative
-    spread, seeded), the centres still moved to their cells' centroids."""
+    spread, seeded), the centres still moved to their cells' centroids. With an obstacle
+    ``disc`` the cells are clipped by it and no centre lies inside it."""
     rng = np.random.default_rng(seed)
     centres = rng.uniform([0.0, 0.0], [length, width], size=(n, 2))
-    targets = _lognormal_areas(n, length * width, polydispersity, seed)
+    total = length * width - (0.0 if disc is None else math.pi * disc.r**2)
+    targets = _lognormal_areas(n, total, polydispersity, seed)
+    centres = _outside(centres, disc)
     weights = np.zeros(n)
     step = 0.5 / 3.0  # dA/dw is about 3 for a hexagonal cell: half a Newton step
     for it in range(LLOYD_ITERATIONS):
-        cells = _cells(centres, length, width, weights)
+        cells = _cells(centres, length, width, weights, disc)
         if targets is not None and it >= LLOYD_ITERATIONS // 3:  # once spread evenly
             for _ in range(WEIGHT_ITERATIONS):
-                areas = np.array([_area_centroid(c)[0] for c in cells])
+                areas = np.array([exact_area(c, disc, width) for c in cells])
                 trial = weights + step * (targets - areas)
                 try:
-                    cells = _cells(centres, length, width, trial - trial.mean())
+                    cells = _cells(centres, length, width, trial - trial.mean(), disc)
                 except ValueError:  # a cell vanished: smaller steps
                     step *= 0.5
                     continue
                 weights = trial - trial.mean()
-        centres = np.array([_area_centroid(c)[1] for c in cells])
-    cells = _cells(centres, length, width, weights)
+        centres = _outside(np.array([_area_centroid(c)[1] for c in cells]), disc)
+    cells = _cells(centres, length, width, weights, disc)
     return sorted(cells, key=lambda c: _area_centroid(c)[1][0])
+
+
+#: A centre inside the obstacle is moved out radially to this many radii.
+OUTSIDE_RADII = 1.1
+
+
+def _outside(centres: np.ndarray, disc: Disc | None) -> np.ndarray:
+    """The centres, those inside the obstacle moved out to OUTSIDE_RADII of its centre."""
+    if disc is None:
+        return centres
+    d = centres - [disc.x, disc.y]
+    rho = np.hypot(d[:, 0], d[:, 1])
+    move = rho < OUTSIDE_RADII * disc.r
+    if move.any():
+        rho_safe = np.where(rho > 0, rho, 1.0)
+        unit = np.where((rho > 0)[:, None], d / rho_safe[:, None], [1.0, 0.0])
+        centres = centres.copy()
+        centres[move] = np.array([disc.x, disc.y]) + OUTSIDE_RADII * disc.r * unit[move]
+    return centres
 
 
 def _lognormal_areas(n: int, total: float, polydispersity: float, seed: int
@@ -143,14 +178,17 @@ def _has_side(cell: list[Point], a: Point, b: Point) -> bool:
     return abs(i - j) in (1, len(cell) - 1)
 
 
-def _short_film(cells: list[list[Point]], width: float, shortest: float
-                ) -> tuple[Point, Point] | None:
-    """The shortest film (a side two cells share, not on a wall) below ``shortest``."""
+def _short_film(cells: list[list[Point]], width: float, shortest: float,
+                disc: Disc | None = None) -> tuple[Point, Point] | None:
+    """The shortest film (a side two cells share, not on a wall or the obstacle) below
+    ``shortest``."""
     best, found = shortest, None
     for c in cells:
         for a, b in zip(c, c[1:] + c[:1], strict=True):
             if a[1] == b[1] and a[1] in (0.0, width):
                 continue  # a wall piece
+            if disc is not None and disc.on(a, width) and disc.on(b, width):
+                continue  # an arc of the obstacle
             d = math.dist(a, b)
             if d < best:
                 best, found = d, (a, b)
@@ -158,12 +196,18 @@ def _short_film(cells: list[list[Point]], width: float, shortest: float
 
 
 def remove_short_films(cells: list[list[Point]], length: float, width: float,
-                       shortest: float) -> list[list[Point]]:
+                       shortest: float, disc: Disc | None = None) -> list[list[Point]]:
     """T1s on the Voronoi start until no film is shorter than ``shortest``: each short film
     between cells A and B, with cells C and D at its ends, is replaced by a film of length
     1.5 ``shortest`` between C and D, across the old one (at a wall, C is the wall and the
     new film is the piece of wall D now touches). The driving bubble and the downstream gas
-    take part as cells, so a film of the upstream or downstream boundary is treated alike."""
+    take part as cells, so a film of the upstream or downstream boundary is treated alike.
+    A film ending on the obstacle ``disc`` is treated as at a wall: the new side is a piece
+    of the circle."""
+
+    def on_obstacle(p: Point) -> bool:
+        return disc is not None and disc.on(p, width)
+
     up = [(0.0, width), (-1.0, width), (-1.0, 0.0)] + sorted(
         {p for c in cells for p in c if p[0] == 0.0}, key=lambda p: p[1])
     down = [(length, 0.0), (length + 1.0, 0.0), (length + 1.0, width)] + sorted(
@@ -171,15 +215,15 @@ def remove_short_films(cells: list[list[Point]], length: float, width: float,
     foam = [up, down, *cells]
     corners = {(0.0, 0.0), (0.0, width), (length, 0.0), (length, width)}
     for _ in range(20 * len(cells)):
-        film = _short_film(foam[2:], width, shortest)
+        film = _short_film(foam[2:], width, shortest, disc)
         if film is None:
             return foam[2:]
         u, v = film
         if u in corners or v in corners:
             raise ValueError(f"a film of length {math.dist(u, v):.3g} ends at a corner of "
                              "the foam")
-        if v[1] in (0.0, width):
-            u, v = v, u  # u on a wall, if either end is
+        if v[1] in (0.0, width) or on_obstacle(v):
+            u, v = v, u  # u on a wall or the obstacle, if either end is
         a_cell, b_cell = [c for c in foam if _has_side(c, u, v)]
         ends = [c for c in foam if u in c and c is not a_cell and c is not b_cell]
         d_cell = next(c for c in foam if v in c and c is not a_cell and c is not b_cell)
@@ -193,6 +237,10 @@ def remove_short_films(cells: list[list[Point]], length: float, width: float,
         if u[1] in (0.0, width):  # a wall T1: the new side lies on the wall
             sx = math.copysign(1.0, ax - u[0])
             p, q = (u[0] + sx * half, u[1]), (u[0] - sx * half, u[1])
+        elif disc is not None and on_obstacle(u):  # the same on the obstacle's circle
+            th = disc.angle(u)
+            sx = math.copysign(1.0, -math.sin(th) * (ax - u[0]) + math.cos(th) * (ay - u[1]))
+            p, q = disc.point(th + sx * half / disc.r), disc.point(th - sx * half / disc.r)
         else:
             p, q = tuple(m + half * n), tuple(m - half * n)
         p, q = (float(p[0]), float(p[1])), (float(q[0]), float(q[1]))
@@ -222,11 +270,16 @@ def build(scene: Scene) -> tuple[Topology, Mesh]:
 
     f, width = scene.foam, scene.channel.width
     length = random_length(f, width)
-    cells = random_cells(f.bubbles, length, width, f.seed, f.polydispersity)
+    disc = disc_of(scene)
+    try:
+        cells = random_cells(f.bubbles, length, width, f.seed, f.polydispersity, disc)
+    except ValueError as exc:
+        raise SceneError(f"obstacle: the foam of seed {f.seed} cannot be built round it "
+                         f"({exc}): change obstacle.radius or foam.bubbles") from exc
     polys: list[list[Point]] = [[(float(x), float(y)) for x, y in c] for c in cells]
     shortest = SHORTEST_FILM_SEGMENTS * scene.numerics.segment_max
     try:
-        polys = remove_short_films(polys, length, width, shortest)
+        polys = remove_short_films(polys, length, width, shortest, disc)
     except ValueError as exc:
         raise SceneError(f"foam.seed: the Voronoi start of seed {f.seed} cannot be made "
                          f"free of films shorter than {shortest:.3g} ({exc}): choose another "
