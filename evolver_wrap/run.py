@@ -36,6 +36,7 @@ from typing import Any
 import pandas as pd
 
 from .analysis import summarise
+from .obstacle import drag_fields
 from .dump import Dump, DumpParseError, parse_dump
 from .evolver import (
     NO_ROOM,
@@ -565,6 +566,8 @@ def _execute(out: Path, scene: Scene, manifest: dict[str, Any], binary: Path, da
     summary.update(_detach_fields(status, summary, stream))
     if rearranges(scene):  # the T1 log (t1.csv) of a foam that can rearrange
         summary.update(write_t1_log(out, out / LOG_FILE, _topology_of(out)))
+    if scene.obstacle is not None:  # obstacle_drag (evolver_wrap/obstacle.py)
+        summary.update(drag_fields(read_timeseries(out / TIMESERIES_FILE), scene))
     manifest.update({"end": _now(), "status": status, "reason": reason})
     _record_end(out, summary, manifest, error)
     if error is not None:
