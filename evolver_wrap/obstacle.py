@@ -17,6 +17,8 @@ F_y(obstacle) = -F_y(walls) (:func:`static_balance` measures both sides from a d
 from __future__ import annotations
 
 import math
+import shutil
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -115,3 +117,36 @@ def static_balance(d: Dump, pressures: dict[int, float], disc: tuple[float, floa
             fy += -p * r * (math.cos(ts_) - math.cos(te))
     return {"obstacle_x": fx, "obstacle_y": fy, "walls_y": wall_y, "end_x": end_x,
             "residual_x": fx + end_x, "residual_y": fy + wall_y}
+
+
+#: Evolver commands that minimise a dump at its current areas and print the force.
+QUASI_STATIC_CMD = """// evolver_wrap: the static foam at this dump's areas (obstacle.minimised_force)
+// Gradient steps only: a loaded foam is near states that want a T1 (the Hessian has
+// negative eigenvalues there, and Newton steps blow the mesh up).
+foreach body bb do set bb target bb.volume;
+conj_grad on;
+for (rnd := 1; rnd <= {rounds}; rnd += 1) {{ g {steps}; regrid() }};
+static_pressures();
+printf "QS %.15g %.15g %.15g\\n", obstacle_force_x(), obstacle_force_y(), pres[1];
+dump "qs.dmp";
+quit
+"""
+
+
+def minimised_force(dump: Path, work: Path, timeout_s: float = 600.0, rounds: int = 6,
+                    steps: int = 500) -> dict[str, float]:
+    """The force on the obstacle of the static foam reached from a run's dump by Evolver's
+    own minimisation at the dump's areas (the quasi-static force at that state): x, y, the
+    driving bubble's static pressure, and the CPU seconds it took."""
+    from .evolver import find_binary, launch
+
+    work.mkdir(parents=True, exist_ok=True)
+    shutil.copyfile(dump, work / "start.dmp")
+    (work / "qs.cmd").write_text(QUASI_STATIC_CMD.format(rounds=rounds, steps=steps))
+    lines: list[str] = []
+    res = launch(find_binary("d"), "start.dmp", "qs.cmd", work, work / "qs.log", timeout_s,
+                 on_line=lambda s: lines.append(s) if s.startswith("QS ") else None)
+    if not lines:
+        raise RuntimeError(f"no force from the minimisation of {dump} (log {work / 'qs.log'})")
+    fx, fy, pd_ = (float(v) for v in lines[-1].split()[1:4])
+    return {"force_x": fx, "force_y": fy, "drive_pressure": pd_, "cpu_s": res.cpu_s}
