@@ -36,7 +36,6 @@ from typing import Any
 import pandas as pd
 
 from .analysis import summarise
-from .obstacle import drag_fields
 from .dump import Dump, DumpParseError, parse_dump
 from .evolver import (
     NO_ROOM,
@@ -50,6 +49,7 @@ from .evolver import (
     version_banner,
 )
 from .files import atomic_write_json, atomic_write_text, read_json
+from .obstacle import drag_fields
 from .ownership import (
     LOCK_FILE,
     Interrupted,
