@@ -119,7 +119,7 @@ def static_balance(d: Dump, pressures: dict[int, float], disc: tuple[float, floa
 
 
 #: Evolver commands that minimise a dump at its current areas and print the force.
-QUASI_STATIC_CMD = """// evolver_wrap: the static foam at the areas of this dump (minimised_force)
+QUASI_STATIC_CMD = """// evolver_wrap: the static foam at the areas of a dump (minimised_force)
 // Gradient steps only: a loaded foam is near states that want a T1 (the Hessian has
 // negative eigenvalues there, and Newton steps blow the mesh up).
 foreach body bb do set bb target bb.volume;
