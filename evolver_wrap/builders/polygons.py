@@ -129,7 +129,8 @@ def foam_graph(polygons: list[list[Point]], width: float, disc: Disc | None = No
         a = _area([xy[p] for p in pts])
         if a < 0:
             pts.reverse()
-        areas[region_of_bubble(k)] = exact_area([xy[p] for p in pts], disc, width)
+        areas[region_of_bubble(k)] = (abs(a) if disc is None  # (an obstacle's arcs counted)
+                                      else exact_area([xy[p] for p in pts], disc, width))
         for u, v in zip(pts, pts[1:] + pts[:1], strict=True):
             if (u, v) in directed:
                 raise _error(f"bubbles {directed[(u, v)] - 1} and {k} overlap (both have the "
