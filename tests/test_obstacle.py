@@ -222,3 +222,43 @@ def test_a_driven_symmetric_foam_drags_the_obstacle_downstream(tmp_path):
     on = [v for v, c in d.vertices["constraints"].items() if OBSTACLE in c]
     rho = np.hypot(d.vertices.loc[on, "x"] - 1.0, d.vertices.loc[on, "y"] - 0.5)
     assert np.abs(rho - 0.2).max() < 1e-12
+
+
+def _exact_centroids(r) -> dict[int, tuple[float, float]]:
+    """Each bubble's centroid from the final dump, its facet closed along the obstacle's
+    arc (clockwise from its end E to its start S, 2000 points)."""
+    d, cx, cy, rad = r.geometry(), 1.0, 0.5, 0.2
+    e, xy = d.edges, d.vertices[["x", "y"]]
+    out = {}
+    for reg in r.topology.bubbles:
+        pts = []
+        for f in d.bodies.loc[reg.id, "facets"]:
+            loop = list(d.facets.loc[abs(int(f)), "edges"])
+            pts += [xy.loc[int(e.loc[abs(k), "v1" if k > 0 else "v2"])].to_numpy(float)
+                    for k in loop]
+            end = xy.loc[int(e.loc[abs(loop[-1]), "v2" if loop[-1] > 0 else "v1"])]
+            end = end.to_numpy(float)
+            pts.append(end)
+            if np.linalg.norm(end - pts[0]) > 1e-12:
+                te = math.atan2(end[1] - cy, end[0] - cx)
+                dth = (te - math.atan2(pts[0][1] - cy, pts[0][0] - cx)) % (2 * math.pi)
+                pts += [np.array([cx + rad * math.cos(t), cy + rad * math.sin(t)])
+                        for t in np.linspace(te, te - dth, 2001)[1:-1]]
+        p = np.array(pts)
+        x, y = p[:, 0], p[:, 1]
+        x1, y1 = np.roll(x, -1), np.roll(y, -1)
+        cr = x * y1 - x1 * y
+        a = cr.sum() / 2
+        out[reg.number] = (((x + x1) * cr).sum() / (6 * a), ((y + y1) * cr).sum() / (6 * a))
+    return out
+
+
+@pytest.mark.evolver
+@pytest.mark.slow
+def test_bubble_centroids_include_their_arcs_on_the_obstacle(static_random):
+    b = static_random.bubbles
+    b = b[b["t"] == b["t"].max()].set_index("bubble")
+    exact = _exact_centroids(static_random)
+    err = max(max(abs(gx - b.loc[k, "centroid_x"]), abs(gy - b.loc[k, "centroid_y"]))
+              for k, (gx, gy) in exact.items())
+    assert err < 1e-7  # measured 1.4e-9 (the check's 2000-point arcs)
