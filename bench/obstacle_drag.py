@@ -9,6 +9,10 @@ is measured over the interval before that. The foam is loaded elastically from i
 static state, so the drag depends on how far the foam has been pushed: it is compared at
 equal displacements X = V_d t of the driving bubble (dumps at the same X for every V_d).
 
+The obstacle size: with ``--radii`` the smallest velocity is run again for each radius,
+and the force at equal displacement is set against the obstacle-to-bubble size ratio
+2 r / d_b (d_b = 2 sqrt(A / pi), A the mean bubble area).
+
 The quasi-static limit: the dumps of the smallest velocity at each X are minimised by
 Evolver (gradient steps at their areas, evolver_wrap.obstacle.minimised_force) and that
 static foam's force is set beside the V_d -> 0 intercept of a straight line through the
@@ -40,31 +44,38 @@ from evolver_wrap.scene import Scene
 HERE = Path(__file__).resolve().parent
 
 
-def scene_at(args: argparse.Namespace, velocity: float) -> Scene:
+def scene_at(args: argparse.Namespace, velocity: float, radius: float | None = None
+             ) -> Scene:
     """The bench's foam driven at ``velocity``, with dumps every ``x_step`` of
     displacement and a run long enough for ``x_max``."""
     return Scene.from_dict({
         "foam": {"kind": "random", "bubbles": args.bubbles, "length": args.length,
                  "seed": args.seed, "polydispersity": args.polydispersity},
-        "obstacle": {"x": 0.5 * args.length, "y": 0.5, "radius": args.radius},
+        "obstacle": {"x": 0.5 * args.length, "y": 0.5,
+                     "radius": args.radius if radius is None else radius},
         "drive": {"velocity": velocity},
         "numerics": {"t_max": args.x_max / velocity, "dump_interval": args.x_step / velocity},
     })
 
 
-def drive(args: argparse.Namespace) -> dict[float, Run]:
-    runs = {}
-    for v in args.velocities:
-        out = args.runs / f"v{v:g}"
-        if not args.from_runs:
-            t0 = time.time()
-            try:
-                run(scene_at(args, v), out, overwrite=True, progress=False)
-            except SimulationFailed as exc:  # a contact must change: the run stops there
-                print(f"  V_d = {v:g}: {exc}")
-            print(f"  V_d = {v:g}: {time.time() - t0:.0f} s wall")
-        runs[v] = Run(out)
-    return runs
+def drive(args: argparse.Namespace, velocity: float, radius: float | None = None) -> Run:
+    """One driven run (kept in --runs), or the one already there with --from-runs."""
+    name = f"v{velocity:g}" if radius is None else f"v{velocity:g}_r{radius:g}"
+    out = args.runs / name
+    if not args.from_runs:
+        t0 = time.time()
+        try:
+            run(scene_at(args, velocity, radius), out, overwrite=True, progress=False)
+        except SimulationFailed as exc:  # a contact must change: the run stops there
+            print(f"  {name}: {exc}")
+        print(f"  {name}: {time.time() - t0:.0f} s wall")
+    return Run(out)
+
+
+def bubble_diameter(args: argparse.Namespace, radius: float) -> float:
+    """d_b = 2 sqrt(A / pi), A the mean bubble area round an obstacle of that radius."""
+    area = (args.length * 1.0 - np.pi * radius**2) / args.bubbles
+    return 2.0 * float(np.sqrt(area / np.pi))
 
 
 def force_at(r: Run, v: float, xs: np.ndarray) -> np.ndarray:
@@ -113,6 +124,8 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--polydispersity", type=float, default=0.0)
     ap.add_argument("--radius", type=float, default=0.2)
+    ap.add_argument("--radii", type=float, nargs="*", default=[0.1, 0.15, 0.25],
+                    help="other radii, run at the smallest velocity")
     ap.add_argument("--x-max", type=float, default=0.25, help="displacement to run to")
     ap.add_argument("--x-step", type=float, default=0.025, help="displacement between dumps")
     ap.add_argument("--runs", type=Path, default=Path("runs/obstacle_drag"))
@@ -120,7 +133,7 @@ def main() -> None:
     ap.add_argument("--from-runs", action="store_true", help="no new runs")
     args = ap.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
-    runs = drive(args)
+    runs = {v: drive(args, v) for v in args.velocities}
     vs = sorted(runs)
     xs = np.round(np.arange(args.x_step, args.x_max + 1e-9, args.x_step), 10)
     rows = []
@@ -157,19 +170,40 @@ def main() -> None:
           "", markdown(wide.reset_index()), "",
           "## Straight line F_x = F_0 + c V_d at each X, and the minimised (static) foam",
           "", markdown(fits_df), ""]
+    sizes = size_table(args, runs[vs[0]], vs[0], xs)
+    if not sizes.empty:
+        md += [f"## Obstacle size: F_x at displacement X, V_d = {vs[0]:g}", "",
+               markdown(sizes), ""]
+        sizes.to_csv(args.out / "obstacle_drag_sizes.csv", index=False)
     (args.out / "obstacle_drag.md").write_text("\n".join(md))
     print("\n".join(md))
-    plot(args, runs, wide, fits_df)
+    plot(args, runs, wide, fits_df, sizes)
+
+
+def size_table(args: argparse.Namespace, main_run: Run, v: float, xs: np.ndarray
+               ) -> pd.DataFrame:
+    """F_x at a few displacements for each obstacle radius (the smallest velocity)."""
+    rows = []
+    for radius in sorted({args.radius, *args.radii}):
+        r = main_run if radius == args.radius else drive(args, v, radius)
+        f = force_at(r, v, xs)
+        row = {"radius": radius, "2r/d_b": 2 * radius / bubble_diameter(args, radius),
+               "F_x(X=0)": float(r.timeseries["obstacle_force_x"].iloc[0])}
+        for x in xs[1::2][:4]:
+            row[f"F_x(X={x:g})"] = float(f[list(xs).index(x)])
+        row["X_stop"] = v * float(r.summary["t_end"])
+        rows.append(row)
+    return pd.DataFrame(rows)
 
 
 def plot(args: argparse.Namespace, runs: dict[float, Run], wide: pd.DataFrame,
-         fits: pd.DataFrame) -> None:
+         fits: pd.DataFrame, sizes: pd.DataFrame) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4.2))
+    fig, (a1, a2, a3) = plt.subplots(1, 3, figsize=(15, 4.2))
     for v, r in sorted(runs.items()):
         ts = r.timeseries
         a1.plot(v * ts["t"], ts["obstacle_force_x"], label=f"V_d = {v:g}")
@@ -185,6 +219,12 @@ def plot(args: argparse.Namespace, runs: dict[float, Run], wide: pd.DataFrame,
     a2.set_xlabel("V_d")
     a2.set_ylabel("F_x at equal displacement")
     a2.legend(fontsize=8)
+    for col in [c for c in sizes.columns if c.startswith("F_x(X=")]:
+        a3.plot(sizes["2r/d_b"], sizes[col], "o-", label=col)
+    a3.set_xlabel("obstacle / bubble size 2r / d_b")
+    a3.set_ylabel(f"F_x at V_d = {min(runs):g}")
+    if not sizes.empty:
+        a3.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(args.out / "obstacle_drag.png", dpi=120)
 

@@ -91,7 +91,9 @@ class Corner:
     vertex: int
     kind: str
     films: tuple[int, ...] = ()
-    wall: int = 0  #: 1 (y = 0) or 2 (y = H) for a wall contact, else 0
+    #: the constraint a wall contact sits on: 1 (y = 0), 2 (y = H), 5 (an obstacle's
+    #: circle, builders/obstacle.py); else 0
+    wall: int = 0
     angle: float | None = None  #: wpsi of a wall contact (radians), the rule's angle
 
     @property
