@@ -165,7 +165,7 @@ def test_evolver_areas_are_the_exact_areas(static_random):
     b = static_random.bubbles
     target = {r.number: r.area for r in static_random.topology.bubbles}
     rel = (b["area"] - b["bubble"].map(target)).abs() / b["bubble"].map(target)
-    assert rel.max() < 1e-4  # measured 8.3e-6
+    assert rel.max() < 1e-8  # measured 3.4e-13
 
 
 @pytest.mark.evolver
@@ -182,8 +182,8 @@ def test_a_static_random_foam_balances_the_force_on_the_obstacle(static_random):
     assert bal["obstacle_x"] == pytest.approx(ts["obstacle_force_x"], abs=1e-9)
     assert bal["obstacle_y"] == pytest.approx(ts["obstacle_force_y"], abs=1e-9)
     assert abs(ts["obstacle_force_y"]) > 0.1  # a random foam does push the obstacle ...
-    assert abs(bal["residual_x"]) < 1e-3  # ... and balances it: measured 1.4e-4
-    assert abs(bal["residual_y"]) < 1e-3  # measured 5.4e-5
+    assert abs(bal["residual_x"]) < 1e-3  # ... and balances it: measured 1.4e-6
+    assert abs(bal["residual_y"]) < 1e-3  # measured 8.0e-5
     assert static_random.summary["obstacle_drag"] == pytest.approx(ts["obstacle_force_x"])
 
 

@@ -123,7 +123,8 @@ def random_cells(n: int, length: float, width: float, seed: int,
         cells = _cells(centres, length, width, weights, disc)
         if targets is not None and it >= LLOYD_ITERATIONS // 3:  # once spread evenly
             for _ in range(WEIGHT_ITERATIONS):
-                areas = np.array([exact_area(c, disc, width) for c in cells])
+                areas = np.array([_area_centroid(c)[0] if disc is None
+                                  else exact_area(c, disc, width) for c in cells])
                 trial = weights + step * (targets - areas)
                 try:
                     cells = _cells(centres, length, width, trial - trial.mean(), disc)
