@@ -194,9 +194,12 @@ def test_a_symmetric_static_foam_exerts_no_force(tmp_path):
 
     r = run(Scene.from_toml(SYMMETRIC), tmp_path / "sym", progress=False)
     ts = r.timeseries.iloc[-1]
-    assert abs(ts["obstacle_force_x"]) < 1e-6  # measured 7e-12
-    assert abs(ts["obstacle_force_y"]) < 1e-6  # measured 1.6e-10
-    assert abs(ts["drive_pressure"]) < 1e-6  # fore-aft symmetry: P_d = 0
+    # zero to 1e-5 of a film tension: the static minimisation with an obstacle is gradient
+    # steps only (minimise block), which stall at this level (1.6e-10 with the Newton
+    # polish, which wrecks other foams round an obstacle; 32 rounds instead of 16: the same)
+    assert abs(ts["obstacle_force_x"]) < 1e-5  # measured 3.7e-12
+    assert abs(ts["obstacle_force_y"]) < 1e-5  # measured 1.24e-6
+    assert abs(ts["drive_pressure"]) < 1e-5  # fore-aft symmetry: P_d = 0; measured 7.1e-7
 
 
 @pytest.mark.evolver
@@ -216,7 +219,8 @@ def test_a_driven_symmetric_foam_drags_the_obstacle_downstream(tmp_path):
     s, ts = r.summary, r.timeseries
     assert s["obstacle_drag"] > 1.0  # measured 1.45 over [0, 0.096]
     assert ts["obstacle_force_x"].iloc[-1] > ts["obstacle_force_x"].iloc[5] > 0
-    assert abs(s["obstacle_lift"]) < 1e-6  # measured 1.3e-9
+    # no lift but the static start's asymmetry (1.2e-6, see above) grown: measured 4.9e-6
+    assert abs(s["obstacle_lift"]) < 5e-5
     assert s["area_drift_max"] < 1e-4  # measured 6.4e-6
     d = r.geometry()
     on = [v for v, c in d.vertices["constraints"].items() if OBSTACLE in c]
