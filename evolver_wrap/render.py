@@ -91,8 +91,11 @@ def environment() -> jinja2.Environment:
 def effect_blocks(scene: Scene) -> list[str]:
     """The script blocks a scene calls for (a static scene gets no stepping blocks; a dry
     one no Plateau-border blocks)."""
+    static = list(STATIC_BLOCKS)
+    if scene.obstacle is not None:  # its force is reported: before the report block
+        static.insert(static.index("report"), "obstacle")
     if not scene.dynamic:
-        return list(STATIC_BLOCKS)
+        return static
     blocks = list(DYNAMIC_BLOCKS)
     if scene.kind == "lens":
         blocks.insert(blocks.index("steady") + 1, "detach")
@@ -103,7 +106,7 @@ def effect_blocks(scene: Scene) -> list[str]:
     if rearranges(scene):
         blocks.insert(blocks.index("stepper"), "wall_t1")
         blocks.insert(blocks.index("stepper"), "t1")
-    return STATIC_BLOCKS + blocks
+    return static + blocks
 
 
 #: Foam kinds whose films can shrink away between two junctions (T1s rendered).
@@ -175,6 +178,7 @@ def render(scene: Scene) -> Rendered:
         "implicit": implicit,
         "implicit_max_points": IMPLICIT_MAX_POINTS,
         "pressure_dense": len(mesh.bodies) <= DENSE_PRESSURE_MAX,
+        "obstacle": scene.obstacle,
     }
     return Rendered(
         datafile=env.get_template("lens.fe.j2").render(**ctx),

@@ -49,6 +49,7 @@ from .evolver import (
     version_banner,
 )
 from .files import atomic_write_json, atomic_write_text, read_json
+from .obstacle import drag_fields
 from .ownership import (
     LOCK_FILE,
     Interrupted,
@@ -567,6 +568,8 @@ def _execute(out: Path, scene: Scene, manifest: dict[str, Any], binary: Path, da
     summary.update(_detach_fields(status, summary, stream))
     if rearranges(scene):  # the T1 log (t1.csv) of a foam that can rearrange
         summary.update(write_t1_log(out, out / LOG_FILE, _topology_of(out)))
+    if scene.obstacle is not None:  # obstacle_drag (evolver_wrap/obstacle.py)
+        summary.update(drag_fields(read_timeseries(out / TIMESERIES_FILE), scene))
     manifest.update({"end": _now(), "status": status, "reason": reason})
     _record_end(out, summary, manifest, error)
     if error is not None:
