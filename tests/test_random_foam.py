@@ -71,3 +71,31 @@ def test_random_foam_of_twenty_relaxes_to_plateau_equilibrium(tmp_path):
     topo, b = r.topology, r.bubbles
     for num, area in zip(b["bubble"], b["area"], strict=True):
         assert abs(area - topo.bubble(int(num)).area) < 1e-7
+
+
+def _film_segment_lengths(dump) -> np.ndarray:
+    v, e = dump.vertices, dump.edges
+    films = e[e["film"] > 0]
+    a, b = v.loc[films["v1"]], v.loc[films["v2"]]
+    return np.hypot(a["x"].to_numpy() - b["x"].to_numpy(), a["y"].to_numpy() - b["y"].to_numpy())
+
+
+@pytest.mark.evolver
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_random_foams_of_twenty_five_relax_in_place(tmp_path, seed):
+    """Seeds 1 and 2 once had their start thrown metres away: the gradient steps stalled at
+    a saddle (Hessian index 2) and the Newton polish stepped uphill, then blew up."""
+    scene = random_scene(bubbles=25, seed=seed, polydispersity=0.2)
+    r = run(scene, tmp_path / f"random_{seed}", progress=False)
+    assert r.summary["status"] == "static"
+    d = r.geometry()
+    assert _film_segment_lengths(d).max() < scene.channel.width
+    length = 0.1 * 25  # the foam fills 0 <= x <= 2.5
+    assert d.vertices["x"].min() >= -1.0 - 1e-9  # the driving bubble's fixed end
+    assert d.vertices["x"].max() < length + 0.5
+    ang = corner_angles(d)
+    assert ang["error"].abs().max() < 0.03, ang.sort_values("error")  # 120 and 90 degrees
+    topo, b = r.topology, r.bubbles
+    for num, area in zip(b["bubble"], b["area"], strict=True):
+        assert abs(area - topo.bubble(int(num)).area) < 1e-7
