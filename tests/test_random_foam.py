@@ -7,8 +7,13 @@ import numpy as np
 import pytest
 
 from evolver_wrap.analysis import corner_angles
-from evolver_wrap.builders import build
-from evolver_wrap.builders.random_foam import SHORTEST_FILM_SEGMENTS, random_cells
+from evolver_wrap.builders import build, random_foam
+from evolver_wrap.builders.random_foam import (
+    SHORTEST_FILM_SEGMENTS,
+    random_cells,
+    remove_short_films,
+    start_defects,
+)
 from evolver_wrap.run import run
 from evolver_wrap.scene import Scene, SceneError
 
@@ -99,3 +104,29 @@ def test_random_foams_of_twenty_five_relax_in_place(tmp_path, seed):
     topo, b = r.topology, r.bubbles
     for num, area in zip(b["bubble"], b["area"], strict=True):
         assert abs(area - topo.bubble(int(num)).area) < 1e-7
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_the_starts_of_twenty_five_bubbles_are_sound(seed):
+    scene = random_scene(bubbles=25, seed=seed, polydispersity=0.2)
+    shortest = SHORTEST_FILM_SEGMENTS * scene.numerics.segment_max
+    cells = random_cells(25, 2.5, 1.0, seed, 0.2)
+    polys = remove_short_films([[(float(x), float(y)) for x, y in c] for c in cells],
+                               2.5, 1.0, shortest)
+    assert start_defects(polys, 2.5, 1.0, shortest) == []
+
+
+def test_an_unsound_start_is_refused_before_evolver(monkeypatch):
+    square = [(0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0)]
+    assert start_defects([square], 1.0, 1.0, 0.1) == []
+    bow_tie = [(0.0, 0.0), (1.0, 1.0), (1.0, 0.0), (0.0, 1.0)]
+    assert any("not a simple polygon" in d for d in start_defects([bow_tie], 1.0, 1.0, 0.1))
+    below = [(0.0, 0.0), (0.5, -0.01), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0)]
+    assert any("outside the channel" in d for d in start_defects([below], 1.0, 1.0, 0.1))
+    halves = [[(0.0, 0.0), (0.5, 0.0), (0.5, 0.5), (0.5, 0.55), (0.5, 1.0), (0.0, 1.0)],
+              [(0.5, 0.0), (1.0, 0.0), (1.0, 0.5), (0.5, 0.55), (0.5, 0.5)],
+              [(1.0, 0.5), (1.0, 1.0), (0.5, 1.0), (0.5, 0.55)]]
+    assert any("a film of length" in d for d in start_defects(halves, 1.0, 1.0, 0.1))
+    monkeypatch.setattr(random_foam, "remove_short_films", lambda *a: [bow_tie])
+    with pytest.raises(SceneError, match=r"foam\.seed.*unfit for Evolver"):
+        build(random_scene(bubbles=25, seed=1, polydispersity=0.2))

@@ -212,6 +212,39 @@ def remove_short_films(cells: list[list[Point]], length: float, width: float,
     raise ValueError("the Voronoi start keeps making short films")
 
 
+def _segments_cross(p: Point, q: Point, r: Point, s: Point) -> bool:
+    """Whether the segments pq and rs cross at a point inside both."""
+    def side(a: Point, b: Point, c: Point) -> float:
+        return (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0])
+    return (side(p, q, r) * side(p, q, s) < 0) and (side(r, s, p) * side(r, s, q) < 0)
+
+
+def start_defects(cells: list[list[Point]], length: float, width: float, shortest: float
+                  ) -> list[str]:
+    """What makes the polygon start unfit for Evolver: a corner outside the rectangle (on
+    the wrong side of a wall's one-sided constraint), a polygon that is not simple or has no
+    area, a film shorter than ``shortest``. Empty for a good start."""
+    out = []
+    tol = 1e-9 * width
+    for k, c in enumerate(cells, 1):
+        for x, y in c:
+            if not (-tol <= x <= length + tol and -tol <= y <= width + tol):
+                out.append(f"bubble {k} has a corner ({x:.4g}, {y:.4g}) outside the channel")
+        xs, ys = np.array(c).T
+        if np.dot(xs, np.roll(ys, -1)) - np.dot(np.roll(xs, -1), ys) <= 0:
+            out.append(f"bubble {k} is not counter-clockwise or has no area")
+        sides = list(zip(c, c[1:] + c[:1], strict=True))
+        n = len(sides)
+        for i in range(n):
+            for j in range(i + 2, n - (i == 0)):
+                if _segments_cross(*sides[i], *sides[j]):
+                    out.append(f"bubble {k} is not a simple polygon (sides {i} and {j} cross)")
+    film = _short_film(cells, width, shortest * (1 - 1e-9))
+    if film is not None:
+        out.append(f"a film of length {math.dist(*film):.3g} < {shortest:.3g}")
+    return out
+
+
 def shortest_side(cells: list[np.ndarray]) -> float:
     """The shortest side of any cell (a Voronoi film, or a piece of wall or boundary)."""
     return min(float(np.min(np.hypot(*(np.roll(c, -1, axis=0) - c).T))) for c in cells)
@@ -231,4 +264,8 @@ def build(scene: Scene) -> tuple[Topology, Mesh]:
         raise SceneError(f"foam.seed: the Voronoi start of seed {f.seed} cannot be made "
                          f"free of films shorter than {shortest:.3g} ({exc}): choose another "
                          "seed") from exc
+    defects = start_defects(polys, length, width, shortest)
+    if defects:
+        raise SceneError(f"foam.seed: the start of seed {f.seed} is unfit for Evolver "
+                         f"({'; '.join(defects[:3])}): choose another seed")
     return build_polygons(scene, polys, "random")
