@@ -87,10 +87,11 @@ def _film_segment_lengths(dump) -> np.ndarray:
 
 @pytest.mark.evolver
 @pytest.mark.slow
-@pytest.mark.parametrize("seed", [1, 2, 3])
+@pytest.mark.parametrize("seed", [1, 2, 3, 6])
 def test_random_foams_of_twenty_five_relax_in_place(tmp_path, seed):
-    """Seeds 1 and 2 once had their start thrown metres away: the gradient steps stalled at
-    a saddle (Hessian index 2) and the Newton polish stepped uphill, then blew up."""
+    """Seeds 2 and 6 once had their start thrown hundreds of H away: the Newton polish
+    stepped uphill (at a saddle of Hessian index 2, seed 2; through the one-sided wall
+    constraints, seed 6), then blew up."""
     scene = random_scene(bubbles=25, seed=seed, polydispersity=0.2)
     r = run(scene, tmp_path / f"random_{seed}", progress=False)
     assert r.summary["status"] == "static"
