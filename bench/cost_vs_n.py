@@ -38,7 +38,7 @@ from evolver_wrap.scene import Scene
 HERE = Path(__file__).resolve().parent
 SOLVES = {"dense": 10**9, "sparse": render.DENSE_PRESSURE_MAX}
 SEED = 3  # (kept for comparable tables; seeds 1 and 2 at N = 25 blew up in the start's
-#   Newton polish at a saddle until minimise.cmd.j2 checked the Hessian: docs/t1.md)
+#   Newton polish until minimise.cmd.j2 guarded it: docs/t1.md)
 POLYDISPERSITY = 0.2
 VELOCITY = 2.0
 
