@@ -188,9 +188,10 @@ def test_fold_search_refuses_bad_input(tmp_path):
 
 
 #: Measured 2026-12-17, default numerics (the lens's extrapolated stop rule): 0.074 6.0893
-#: (-0.16 %), 0.131 4.7981 (-0.035 %). With the window rule (before) they missed (-1.24 %,
-#: -0.54 %); the numerics' own fold is within 0.05 % of the theory's (bench/near_fold.py
-#: --branch: A_b 0.074 steady up to 0.998 V_c), see REPRODUCTION.md, Fig. 8.
+#: (-0.16 %), 0.131 4.7981 (-0.035 %). The searches of 2026-12-15 missed (-1.24 %, -0.54 %):
+#: they ran without the second-order corner rule; the numerics' own fold is within 0.05 %
+#: of the theory's (bench/near_fold.py --branch: A_b 0.074 steady up to 0.998 V_c), see
+#: REPRODUCTION.md, Fig. 8.
 @pytest.mark.slow
 @pytest.mark.evolver
 @pytest.mark.parametrize("area", [0.074, 0.131, 0.205, 0.295])
