@@ -23,10 +23,10 @@ from typing import Any
 
 import pandas as pd
 
+from .builders.obstacle import OBSTACLE  # the obstacle's constraint
 from .dump import Dump
 from .scene import Scene
 
-OBSTACLE = 5  #: the obstacle's constraint (builders/obstacle.py)
 BOTTOM, TOP = 1, 2
 
 

@@ -5,7 +5,7 @@ A line ``T1 t kind x y film left_before right_before left_after right_after`` gi
 time, the kind, the place, a film id and the regions (body ids, 0 the downstream gas; a
 boundary as -c, c its constraint) on its two sides before and after. ``t1.csv`` adds the
 regions' names from ``topology.json`` (``bubble_7``, ...; the walls ``wall_bottom`` (y = 0)
-and ``wall_top`` (y = H), another boundary ``boundary_<c>``). The kinds:
+and ``wall_top`` (y = H), the obstacle ``obstacle``, another boundary ``boundary_<c>``). The kinds:
 
 * ``interior``: a film between two junctions swapped; it keeps its id, the regions it
   separates change.
@@ -14,7 +14,6 @@ and ``wall_top`` (y = H), another boundary ``boundary_<c>``). The kinds:
   touches the boundary between the two new contacts, and the boundary), or a region left it
   (before, that region and the boundary; after, the new film's id and its two regions).
 """
-
 
 from __future__ import annotations
 
@@ -27,8 +26,8 @@ from .files import atomic_write_text
 from .topology import Topology
 
 T1_FILE = "t1.csv"
-#: Names of the boundary constraints (lens.fe.j2: 1 is y = 0, 2 is y = H).
-BOUNDARY_NAMES = {1: "wall_bottom", 2: "wall_top"}
+#: Names of the boundary constraints (lens.fe.j2: 1 is y = 0, 2 is y = H; 5 the obstacle).
+BOUNDARY_NAMES = {1: "wall_bottom", 2: "wall_top", 5: "obstacle"}
 T1_COLUMNS = ["t", "kind", "x", "y", "film", "left_before", "right_before", "left_after",
               "right_after", "regions_before", "regions_after"]
 
