@@ -43,8 +43,14 @@ import numpy as np
 
 from . import theory
 from .files import atomic_write_json
-from .fold import FoldEstimate, fold_estimate
-from .relaxation import relaxation
+from .fold import (
+    FoldEstimate,
+    PassageEstimate,
+    fold_estimate,
+    fold_from_passages,
+    passage_line,
+)
+from .relaxation import passage, relaxation
 from .run import TIMESERIES_FILE, read_timeseries
 from .scene import Scene, SceneError, max_implicit_dt
 from .sweep import Point, point_name, run_points
@@ -77,6 +83,11 @@ class Trial:
     trend: str | None = None
     rate: float | None = None  #: slowest relaxation rate
     height_limit: float | None = None  #: the steady height the run heads for
+    #: a run that left the branch from a steady state: its slowest |dh/dt| on the way
+    #: (evolver_wrap.relaxation.Passage) and whether that is a true minimum inside the run
+    passage_speed: float | None = None
+    passage_interior: bool | None = None
+    passage_height: float | None = None  #: h at the slowest point (near the fold's h_c)
     verdict: str | None = None  #: lo (on the branch) | hi (left it) | undecided | error
     #: a foam's T1s (summary.json's n_t1, t_first_t1); None for a lens
     n_t1: int | None = None
@@ -267,6 +278,8 @@ class _Search:
             kind = self.end.verdict(r)
             if self.use_dynamics and kind in ("lo", "undecided"):
                 kind = self._read_dynamics(self.trials[-1], kind, extended)
+            if self.use_dynamics and kind == "hi" and p.warm_from is not None:
+                self._read_passage(self.trials[-1])
             self.verdict[v] = kind
             self.trials[-1].verdict = kind
 
@@ -286,6 +299,18 @@ class _Search:
         if extended and rel.trend == "converging":
             return "lo"
         return "undecided"
+
+    @staticmethod
+    def _read_passage(t: Trial) -> None:
+        """The slowest |dh/dt| of a run that left the branch (from a steady state below)."""
+        p = passage(read_timeseries(Path(t.run_dir) / TIMESERIES_FILE))
+        if p is not None:
+            t.passage_speed, t.passage_interior, t.passage_height = p.speed, p.interior, p.value
+
+    def passages(self) -> tuple[list[float], list[float]]:
+        """Velocities and slowest speeds of the runs that passed the fold's ghost."""
+        ps = [t for t in self.decided("hi") if t.passage_speed]
+        return [t.velocity for t in ps], [float(t.passage_speed or 0.0) for t in ps]
 
     def evaluate(self, vs: Sequence[float], warm: Path | None | str = "nearest") -> None:
         """Run the velocities not yet decided; repeat undecided ones once with a longer
@@ -327,17 +352,18 @@ def critical_velocity_search(scene: Scene, tol: float = 0.01,
                              scheduler: str | None = None, cluster: Any = None,
                              max_expansions: int = 6, progress: bool | None = None,
                              method: str | None = None, v_start: float | None = None,
-                             from_rest: bool = False, max_runs: int = 16
-                             ) -> CriticalSearch:
+                             from_rest: bool = False, max_runs: int = 16,
+                             branch: Sequence[float] = ()) -> CriticalSearch:
     """Find the largest driving velocity on the steady branch (see the module docstring):
     a lens's until it detaches, a foam's until its first T1 (:func:`branch_end`).
 
     ``method="fold"`` (a lens's default): :func:`fold_search`, continuation along V_d from
-    ``v_start`` with the fold located from the steady branch and the relaxation rates (no
-    theory; ``v_lo``/``v_hi``/``bracket``/``max_expansions`` are not used, ``max_runs``
-    bounds it). ``method="bisect"`` (a foam's default and only method: the fold search
-    follows the lens's height): the bracket and k-section below; a foam has no theory
-    seed, so ``v_lo`` or ``v_hi`` (or both) must be given.
+    ``v_start``, the fold located from the passages of runs past it, the steady branch and
+    the relaxation rates (no theory; ``v_lo``/``v_hi``/``bracket``/``max_expansions`` are
+    not used, ``max_runs`` bounds it; ``branch``: steady points at these fractions of the
+    fold once found). ``method="bisect"`` (a foam's default and only method: the fold
+    search follows the lens's height): the bracket and k-section below; a foam has no
+    theory seed, so ``v_lo`` or ``v_hi`` (or both) must be given.
 
     ``scene`` is the driven scene (its ``drive.velocity`` is ignored); ``tol`` the relative
     bracket width to reach; ``v_lo``/``v_hi`` an initial bracket (default: the dry theory's
@@ -366,7 +392,7 @@ def critical_velocity_search(scene: Scene, tol: float = 0.01,
     if method == "fold":
         return fold_search(scene, tol=tol, out=out, v_start=v_start, warm_start=warm_start,
                            extend=extend, from_rest=from_rest, max_runs=max_runs,
-                           progress=progress)
+                           progress=progress, branch=branch)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     workers = max(1, workers or os.cpu_count() or 1)
@@ -473,10 +499,9 @@ def critical_velocity_search(scene: Scene, tol: float = 0.01,
 V_START = 1.0
 #: Velocity factor between runs while nothing predicts the fold yet.
 GROWTH = 1.5
-#: A run goes this fraction of the way from the fastest steady run to the predicted fold ...
-APPROACH = 0.6
-#: ... but no further than this factor above it (a rate that hardly falls yet, far from the
-#: fold, extrapolates to absurd velocities: the dry A_b 0.074 lens from 1.0 and 1.5 to 64).
+#: No run goes further than this factor above the fastest steady one (a rate that hardly
+#: falls yet, far from the fold, extrapolates to absurd velocities: the dry A_b 0.074 lens
+#: from 1.0 and 1.5 to 64).
 GROWTH_MAX = 4.0
 #: A fold estimate counts only when the fastest steady run is this close to it (relative):
 #: the branch fits extrapolate no further.
@@ -485,53 +510,89 @@ EXTRAPOLATE_MAX = 0.05
 FROM_REST_RUNS = 3
 
 
-def _next_velocity(lo: float, hi: float | None, est: FoldEstimate, tol: float) -> float:
+#: With an upper end: runs go this far above the fold's estimate (relative), one per slot,
+#: so that their passages measure it (evolver_wrap.fold.fold_from_passages): a run a few per
+#: cent past the fold leaves the branch in 1-3 time units, one within 1 % of it (either side)
+#: takes 6 or more.
+PASSAGE_SLOTS = (0.03, 0.06, 0.09)
+#: To steer only, from a single passage: d|dh/dt|_min / dV as measured on every lens here
+#: (0.31 dry, A_b 0.074-0.205; 0.37-0.39 wet, A_PB/A_b 0.02: docs/sweeps.md).
+PASSAGE_SLOPE_GUESS = 0.33
+#: No upper end yet: the next run goes this far above the lowest predicted fold.
+OVERSHOOT = 0.05
+#: A slot is taken by any run within this relative distance of it.
+SLOT_WIDTH = 0.01
+
+
+def _next_velocity(lo: float, hi: float | None, est: FoldEstimate, tol: float,
+                   passage: PassageEstimate | None = None,
+                   tried: Sequence[float] = (),
+                   passages: tuple[list[float], list[float]] | None = None) -> float:
     """The next velocity of a fold search, steered by the fold estimates.
 
-    No upper end yet: APPROACH of the way to the lowest estimate (a run past the fold is the
-    costly one; at most GROWTH_MAX x lo), or GROWTH x lo while nothing predicts it; once lo
-    is within tol / 2 of the estimate, a probe tol / 2 above it, to find the upper end. With
-    both ends: the estimate, kept inside the middle half of the bracket (each run shrinks it
-    by a quarter at least).
+    No upper end yet: OVERSHOOT above the lowest estimate (at most GROWTH_MAX x lo), or
+    GROWTH x lo while nothing predicts it. With an upper end: the first free slot of
+    PASSAGE_SLOTS above the best estimate (the passages' fit; else the line through the two
+    nearest passages, however far, or from one passage PASSAGE_SLOPE_GUESS, if that falls
+    in the bracket; else the branch's estimate
+    in the bracket; else the bracket's geometric mean); with every slot taken, the bracket
+    split at that estimate (kept inside its middle half).
     """
     target = min([x for x in est.estimates.values() if x > lo and (hi is None or x < hi)],
                  default=None)
     if hi is None:
-        if target is None:
-            nxt = lo * GROWTH
-        elif target - lo <= tol / 2 * target:
-            nxt = target * (1 + tol / 2)
-        else:
-            nxt = min(lo + APPROACH * (target - lo), GROWTH_MAX * lo)
+        nxt = lo * GROWTH if target is None else min(target * (1 + OVERSHOOT), GROWTH_MAX * lo)
     else:
-        t = (lo + hi) / 2 if target is None else target
-        nxt = min(max(t, lo + 0.25 * (hi - lo)), lo + 0.75 * (hi - lo))
+        line = passage_line(*passages) if passages else None
+        if line is None and passages and passages[0]:
+            # one passage: its distance past the fold from the slope measured on every lens
+            i = int(np.argmin(passages[0]))
+            line = passages[0][i] - passages[1][i] / PASSAGE_SLOPE_GUESS
+        centre = (passage.velocity if passage is not None
+                  else line if line is not None and lo < line < hi
+                  else target if target is not None else float(np.sqrt(lo * hi)))
+        free = [centre * (1 + f) for f in PASSAGE_SLOTS
+                if all(abs(centre * (1 + f) - v) > SLOT_WIDTH * centre for v in tried)]
+        nxt = (free[0] if free
+               else min(max(centre, lo + 0.25 * (hi - lo)), lo + 0.75 * (hi - lo)))
     return _round(max(nxt, lo * (1 + tol / 8)))
 
 
 def fold_search(scene: Scene, tol: float = 0.01, out: str | Path = Path("runs/critical"),
                 v_start: float | None = None, warm_start: bool = True, *,
                 extend: float = 2.0, from_rest: bool = False, max_runs: int = 16,
-                progress: bool | None = None) -> CriticalSearch:
+                progress: bool | None = None, branch: Sequence[float] = ()
+                ) -> CriticalSearch:
     """The end of the branch of steady states (a saddle-node fold), by continuation along V_d.
 
     Runs go one after another, each from the fastest steady state so far (warm start), the
-    first from rest at ``v_start`` (default V_START: no theory). Every run's tail gives the
-    steady height it heads for and its slowest relaxation rate
-    (:func:`evolver_wrap.relaxation.relaxation`); the next velocity goes APPROACH of the way
-    to the fold predicted from them (:func:`evolver_wrap.fold.fold_estimate`: cubic V(h),
-    the sqrt normal form, rate^2 -> 0), or GROWTH x faster while nothing predicts it. A run
-    that detaches, or whose |dh/dt| grows again (it passed the fold), bounds the fold from
-    above and the next one starts again from the fastest steady state. A t_max run is
-    continued once (``extend``) and then judged by its tail.
+    first from rest at ``v_start`` (default V_START: no theory). Every steady run's tail
+    gives the height it heads for and its slowest relaxation rate
+    (:func:`evolver_wrap.relaxation.relaxation`), from which the fold is predicted
+    (:func:`evolver_wrap.fold.fold_estimate`: cubic V(h), the sqrt normal form,
+    rate^2 -> 0); the next run goes OVERSHOOT above the prediction (GROWTH x faster while
+    nothing predicts it). A run that detaches, or whose |dh/dt| grows again (it passed the
+    fold), bounds the fold from above; its slowest |dh/dt| on the way (its passage of the
+    ghost of the steady state) is ``|a| (V - V_c)`` near the fold, and the next runs fill
+    PASSAGE_SLOTS above the fold estimated from the passages
+    (:func:`evolver_wrap.fold.fold_from_passages`), each from the fastest steady state. A
+    t_max run is continued once (``extend``) and then judged by its tail.
 
-    Stops when the interval holding every estimate has relative half-width <= tol / 2 (the
-    fastest steady run within EXTRAPOLATE_MAX of it), or the bracket is narrower than tol.
-    ``from_rest``: cold runs then check whether a lens started from rest stays on at the
-    fold's lower edge, and bisect below it if not (at most FROM_REST_RUNS runs; field
-    ``from_rest``). Writes ``critical.json`` after every run; for a dry lens the theory's
-    V_c is recorded as a check, never used.
+    Stops when two or three passages near the fold give it to a relative uncertainty
+    <= tol / 2
+    (``velocity`` their estimate, ``uncertainty`` the spread of their fits), or when the
+    bracket of steady and detached runs is narrower than tol (``velocity`` its midpoint).
+    ``branch``: once the fold is found, steady runs at these fractions of it (each in (0.5,
+    1), from the fastest steady state below it), the steep end of the branch h(V) for a
+    figure; they are trials like the others (not used by the estimate). ``from_rest``: cold
+    runs then check whether a lens started from rest stays on at the fold's lower edge, and
+    bisect below it if not (at most FROM_REST_RUNS runs; field ``from_rest``). Writes
+    ``critical.json`` after every run; for a dry lens the theory's V_c is recorded as a
+    check, never used.
     """
+    bad = [f for f in branch if not 0.5 < f < 1]
+    if bad:
+        raise SceneError(f"branch = {list(branch)!r}: every fraction must be in (0.5, 1)")
     if scene.drive is None:
         raise SceneError("critical search needs a driven scene ([drive] section)")
     if not 1e-4 <= tol <= 0.5:
@@ -564,6 +625,7 @@ def fold_search(scene: Scene, tol: float = 0.01, out: str | Path = Path("runs/cr
                    "continuation along V_d); from_rest: the largest V_d at which a lens "
                    "started from rest stays on, where checked"}
     est = FoldEstimate(None, None)
+    pas: PassageEstimate | None = None
     lo = hi = None
     converged, reason = False, ""
     while True:
@@ -576,7 +638,7 @@ def fold_search(scene: Scene, tol: float = 0.01, out: str | Path = Path("runs/cr
             t = s.errors()[0]
             reason = f"run at V_d={t.velocity:g} ended {t.status}: {t.reason}"
             break
-        if s.verdict[v] == "undecided":
+        if s.verdict[v] == "undecided" and not s.decided("hi"):
             reason = (f"undecided at V_d={v:g}: still t_max after t_max x {extend:g} with no "
                       "clear trend; raise numerics.t_max")
             break
@@ -590,17 +652,30 @@ def fold_search(scene: Scene, tol: float = 0.01, out: str | Path = Path("runs/cr
         est = fold_estimate([t.velocity for t in steady],
                             [t.height_limit if t.height_limit is not None else t.height
                              for t in steady], [t.rate for t in steady], lo, hi)
-        _write(out, meta, _fold_result(s, tol, vc, lo, hi, est, False, "in progress"))
+        pas = fold_from_passages(*s.passages(), v_lo=lo) if hi is not None else None
+        _write(out, meta, _fold_result(s, tol, vc, lo, hi, est, False, "in progress", pas))
+        if pas is not None and pas.uncertainty <= tol / 2 * pas.velocity:
+            converged, reason = True, "passages fit the fold to tol"
+            break
         if hi is not None and (hi - lo) / hi < tol:
             converged, reason = True, "bracket narrower than tol"
             break
-        v = _next_velocity(lo, hi, est, tol)
+        v = _next_velocity(lo, hi, est, tol, pas, [t.velocity for t in s.trials],
+                           s.passages())
         if v in s.verdict:
             reason = f"bracket [{lo:g}, {hi:g}] cannot be split at {_DIGITS} digits"
             converged = hi is not None and (hi - lo) / hi < 2 * tol
             break
+    if converged and branch:
+        vf = _fold_result(s, tol, vc, lo, hi, est, converged, reason, pas).velocity
+        for f in sorted(branch):
+            vb = _round(f * (vf or 0.0))
+            if vb in s.verdict:
+                continue
+            below = [t for t in s.decided("lo") if t.velocity < vb]
+            s.evaluate([vb], warm=Path(below[-1].run_dir) if below else None)
     meta["warm_start"]["used"] = any(t.warm_from for t in s.trials)
-    res = _fold_result(s, tol, vc, lo, hi, est, converged, reason)
+    res = _fold_result(s, tol, vc, lo, hi, est, converged, reason, pas)
     if from_rest and converged and res.velocity is not None:
         res.from_rest = _from_rest(scene, out / "from_rest", res, tol, extend, progress)
     _write(out, meta, res)
@@ -609,20 +684,30 @@ def fold_search(scene: Scene, tol: float = 0.01, out: str | Path = Path("runs/cr
 
 def _fold_result(s: _Search, tol: float, vc: float | None, lo: float | None,
                  hi: float | None, est: FoldEstimate, converged: bool,
-                 reason: str) -> CriticalSearch:
-    # both ends measured: the midpoint (the estimates steer the search and are evidence)
+                 reason: str, pas: PassageEstimate | None = None) -> CriticalSearch:
+    # the passages' fit when it converged the search; else with both ends measured, the
+    # bracket's midpoint (the other estimates steer the search and are evidence)
     velocity = u = None
-    if lo is not None and hi is not None:
-        velocity, u = (lo + hi) / 2, (hi - lo) / 2
+    source = None
+    if converged and pas is not None and reason.startswith("passages"):
+        velocity, u, source = pas.velocity, pas.uncertainty, "passages"
+    elif lo is not None and hi is not None:
+        velocity, u, source = (lo + hi) / 2, (hi - lo) / 2, "bracket"
     return CriticalSearch(
         velocity=None if velocity is None else float(f"{velocity:.6g}"), v_lo=lo, v_hi=hi,
         tol=tol, converged=converged, reason=reason, theory_velocity=vc,
         trials=list(s.trials),
         undecided=sorted(v for v, k in s.verdict.items() if k == "undecided"),
         path=str(s.out / CRITICAL_FILE), method="fold", uncertainty=u,
-        fold={**est.as_dict(), "points": [
+        fold={**est.as_dict(), "velocity_from": source, "points": [
             {"velocity": t.velocity, "height_limit": t.height_limit, "rate": t.rate,
-             "trend": t.trend} for t in s.decided("lo")]})
+             "trend": t.trend} for t in s.decided("lo")],
+            "passages": None if pas is None else pas.as_dict(),
+            "passage_points": [
+                {"velocity": t.velocity, "speed": t.passage_speed,
+                 "height": t.passage_height, "interior": t.passage_interior}
+                for t in s.decided("hi")
+                if t.passage_speed is not None]})
 
 
 def _from_rest(scene: Scene, out: Path, res: CriticalSearch, tol: float, extend: float,

@@ -166,3 +166,92 @@ def fold_estimate(v: Sequence[float], h: Sequence[float], rate: Sequence[float |
     hc = [heights[k] for k in heights if k in ok]
     return FoldEstimate(centre, float(max(centre - a, b - centre)), est,
                         float(np.mean(hc)) if hc else None, int(near.sum()), note)
+
+
+#: Passages used: the runs within this relative distance above the slowest-passing one.
+PASSAGE_NEAR = 0.12
+#: ... at most this many (the nearest to the fold).
+PASSAGE_POINTS = 3
+#: Smallest relative uncertainty claimed for a fold from passages.
+PASSAGE_FLOOR = 1e-3
+
+
+@dataclass(frozen=True)
+class PassageEstimate:
+    """The fold from runs above it: each crosses the ghost of the steady state at a
+    slowest speed ``|a| (V - V_c)`` (:class:`evolver_wrap.relaxation.Passage`)."""
+
+    velocity: float
+    uncertainty: float  #: largest distance of the other fits' zeros from ``velocity``
+    estimates: dict[str, float]  #: zero of each fit
+    velocities: list[float]  #: the passages used
+    speeds: list[float]
+
+    def as_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+def _zero_of_line(v: np.ndarray, s: np.ndarray) -> float | None:
+    c = np.polyfit(v, s, 1)
+    return float(-c[1] / c[0]) if c[0] > 0 else None
+
+
+def passage_line(v: Sequence[float], speed: Sequence[float]) -> float | None:
+    """The zero of the line through the two passages nearest the fold, however far they are
+    (to steer a search; :func:`fold_from_passages` for the estimate)."""
+    if len(v) < 2:
+        return None
+    order = np.argsort(np.asarray(v, float))[:2]
+    va, sa = np.asarray(v, float)[order], np.asarray(speed, float)[order]
+    return _zero_of_line(va, sa) if sa[1] > sa[0] else None
+
+
+def fold_from_passages(v: Sequence[float], speed: Sequence[float],
+                       v_lo: float | None = None) -> PassageEstimate | None:
+    """The zero of the slowest passage speed against V (linear, with its curvature measured
+    when three runs are near enough): None with fewer than two interior passages within
+    PASSAGE_NEAR of the nearest, or when the speeds do not fall towards the fold.
+
+    With three points the estimate is the quadratic's zero nearest them; the uncertainty is
+    the largest distance from it of the straight lines' zeros (through the nearest pair,
+    the farther pair and all three): the curvature's effect, measured. With two points:
+    the line's zero, its uncertainty a quarter of its extrapolation (on the dry lenses the
+    line's error is 1-3 % of extrapolations of 1-3 %, docs/critical.md). Either is at least
+    PASSAGE_FLOOR of the estimate: the lines' zeros scatter by 0.03-0.05 % about the
+    theory's fold even when the nearest run is within 0.5 % of it (the simulation's own
+    resolution)."""
+    va, sa = np.asarray(v, float), np.asarray(speed, float)
+    order = np.argsort(va)
+    va, sa = va[order], sa[order]
+    if len(va) < 2:
+        return None
+    near = va <= va[0] * (1 + PASSAGE_NEAR)
+    va, sa = va[near][:PASSAGE_POINTS], sa[near][:PASSAGE_POINTS]
+    if len(va) < 2 or not np.all(np.diff(sa) > 0):
+        return None
+    est: dict[str, float] = {}
+    z12 = _zero_of_line(va[:2], sa[:2])
+    if z12 is None:
+        return None
+    est["line_nearest"] = z12
+    if len(va) == 3:
+        z23 = _zero_of_line(va[1:], sa[1:])
+        z123 = _zero_of_line(va, sa)
+        if z23 is not None:
+            est["line_farther"] = z23
+        if z123 is not None:
+            est["line_all"] = z123
+        c = np.polyfit(va, sa, 2)
+        roots = [float(r.real) for r in np.roots(c) if abs(r.imag) < 1e-12 and r.real < va[0]]
+        if roots:
+            est["quadratic"] = max(roots)
+    centre = est.get("quadratic", z12)
+    if not centre < va[0] or (v_lo is not None and centre < v_lo):
+        return None
+    if len(va) == 3:
+        u = max(abs(x - centre) for x in est.values())
+    else:
+        u = 0.25 * (va[0] - centre)
+    u = max(u, PASSAGE_FLOOR * centre)
+    return PassageEstimate(float(centre), float(u), est, [float(x) for x in va],
+                           [float(x) for x in sa])

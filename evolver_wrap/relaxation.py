@@ -95,3 +95,48 @@ def relaxation(ts: pd.DataFrame, column: str = "height", width: float = BIN) -> 
     limit = last + d_last * r / (1 - r)
     return Relaxation("converging", -b / width, float(limit), last, slope, len(tail),
                       scatter)
+
+
+@dataclass(frozen=True)
+class Passage:
+    """A run past a saddle-node fold crossing the ghost of its steady state.
+
+    Near the fold the height obeys the normal form ``dh/dt = a (V - V_c) + b (h - h_c)^2``:
+    a run above the fold slows down as it passes ``h_c`` and speeds up again, and its
+    slowest ``|dh/dt|`` there is ``|a| (V - V_c)``, linear in ``V`` and zero at the fold
+    (:func:`evolver_wrap.fold.fold_from_passages`). Started from a steady state just below
+    the fold, or far above it, the run's speed hardly changes before it speeds up
+    (``interior`` False: less than PASSAGE_CONTRAST between its slowest point and its
+    start); its slowest speed is still the normal form's there, the start's transient left
+    out (the first bin)."""
+
+    speed: float  #: the slowest |d(value)/dt| between the run's ends
+    t: float  #: when (centre of the bin pair)
+    value: float  #: the series' value there (h near h_c)
+    interior: bool  #: a true minimum: both ends at least PASSAGE_CONTRAST times faster
+
+    def as_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+#: A passage's slowest point counts as interior when the speed at both ends of the run is at
+#: least this many times larger.
+PASSAGE_CONTRAST = 1.5
+
+
+def passage(ts: pd.DataFrame, column: str = "height", width: float = BIN) -> Passage | None:
+    """The slowest point of ``ts[column]`` over bins of ``width`` (see :class:`Passage`);
+    None when the series is too short (fewer than four bins)."""
+    if ts.empty or column not in ts or len(ts) < 4:
+        return None
+    t, y = ts["t"].to_numpy(float), ts[column].to_numpy(float)
+    hb = _bins(t, y, width)
+    if len(hb) < 4:
+        return None
+    speed = np.abs(np.diff(hb)) / width
+    # the first change carries the start's own transient, the last the detachment
+    i = 1 + int(np.argmin(speed[1:-1])) if len(speed) > 2 else int(np.argmin(speed))
+    s = float(speed[i])
+    interior = bool(speed[0] >= PASSAGE_CONTRAST * s and speed[-1] >= PASSAGE_CONTRAST * s)
+    return Passage(s, float(t[0] + (i + 1) * width), float((hb[i] + hb[i + 1]) / 2),
+                   interior)

@@ -8,8 +8,14 @@ import pandas as pd
 import pytest
 
 from evolver_wrap import theory
-from evolver_wrap.fold import fold_estimate, fold_from_cubic, fold_from_rates, fold_from_sqrt
-from evolver_wrap.relaxation import relaxation
+from evolver_wrap.fold import (
+    fold_estimate,
+    fold_from_cubic,
+    fold_from_passages,
+    fold_from_rates,
+    fold_from_sqrt,
+)
+from evolver_wrap.relaxation import passage, relaxation
 
 
 @pytest.mark.parametrize("area", [0.074, 0.295])
@@ -73,3 +79,42 @@ def test_relaxation_sees_a_run_leaving_the_ghost_of_a_fold():
     assert relaxation(ts).trend == "diverging"
     # the same run stopped while still slowing down is not called diverging
     assert relaxation(ts.iloc[:3000]).trend != "diverging"
+
+
+def _passage_run(mu: float, x0: float = 0.6, dt: float = 1e-3, x_end: float = -0.6):
+    """x' = mu - x^2 (mu < 0: past the fold) from x0 until x reaches x_end (left the branch)."""
+    x, xs = x0, []
+    while x > x_end:
+        xs.append(x)
+        x += dt * (mu - x * x)
+    return pd.DataFrame({"t": np.arange(len(xs)) * dt, "height": xs})
+
+
+@pytest.mark.parametrize("mu", [-0.01, -0.05, -0.2])
+def test_passage_speed_is_the_normal_form_distance_past_the_fold(mu):
+    p = passage(_passage_run(mu))
+    assert p is not None and p.interior
+    # slowest |x'| = |mu| at x = 0 (binned: the bins' mean slope, within a few per cent)
+    assert p.speed == pytest.approx(-mu, rel=0.03)
+    assert abs(p.value) < 0.05
+    # a run started at the ghost has its slowest point at the start: not interior
+    assert not passage(_passage_run(mu, x0=0.0)).interior
+
+
+def test_fold_from_passages_recovers_the_fold_with_an_honest_uncertainty():
+    # speed = a (V - V_c) + c (V - V_c)^2: the normal form and its first correction
+    vc, a, c = 4.05, 0.5, 0.15  # c / a as measured on the dry lenses: |c / a| < 0.3
+    v = vc * np.array([1.03, 1.06, 1.09])
+    s = a * (v - vc) + c * (v - vc) ** 2
+    est = fold_from_passages(v, s)
+    assert est is not None and len(est.velocities) == 3
+    assert est.velocity == pytest.approx(vc, rel=1e-9)  # the quadratic is exact here
+    assert est.uncertainty > 0  # the lines' zeros differ by the curvature
+    line = fold_from_passages(v[:2], s[:2])
+    assert abs(line.velocity - vc) <= line.uncertainty  # the two-point bound holds
+    assert abs(line.velocity - vc) > 1e-4 * vc  # and the line alone is off
+    # passages far above the nearest one are not used; speeds that do not fall: no fold
+    assert fold_from_passages(np.r_[v, 2 * vc], np.r_[s, 10.0]).velocities == list(v)
+    assert fold_from_passages(v, s[::-1]) is None
+    # a fit below the fastest steady run is not the fold
+    assert fold_from_passages(v, s, v_lo=1.01 * vc) is None
