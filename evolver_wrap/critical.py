@@ -98,11 +98,13 @@ class Trial:
 class CriticalSearch:
     """Result of :func:`critical_velocity_search` (also written to critical.json)."""
 
-    velocity: float | None  #: bracket midpoint; None when no bracket was found
+    #: the critical velocity: a fold search's passage fit or the bracket's midpoint
+    #: (``fold["velocity_from"]``); None when neither was found
+    velocity: float | None
     v_lo: float | None  #: largest velocity found steady
     v_hi: float | None  #: smallest velocity found detached
     tol: float
-    converged: bool  #: (v_hi - v_lo) / v_hi < tol reached
+    converged: bool  #: (v_hi - v_lo) / v_hi < tol, or (fold) the passages' fit to tol / 2
     reason: str
     theory_velocity: float | None  #: dry-limit V_c for the scene's lens area and width
     trials: list[Trial] = field(default_factory=list)
@@ -513,8 +515,12 @@ FROM_REST_RUNS = 3
 #: With an upper end: runs go this far above the fold's estimate (relative), one per slot,
 #: so that their passages measure it (evolver_wrap.fold.fold_from_passages): a run a few per
 #: cent past the fold leaves the branch in 1-3 time units, one within 1 % of it (either side)
-#: takes 6 or more.
-PASSAGE_SLOTS = (0.03, 0.06, 0.09)
+#: takes 6 or more; the slowest speed is linear in V to 3 % up to 12 % past the fold (dry
+#: A_b 0.205: |dh/dt|_min / (V - V_c) = 0.305, 0.304, 0.303, 0.312 at +2.8, 4.5, 6, 12 %).
+#: They are filled farthest first: a far run is cheaper and safer (an estimate still a few
+#: per cent low puts it past the fold all the same), and each passage improves the estimate
+#: the nearer ones are placed by.
+PASSAGE_SLOTS = (0.12, 0.08, 0.04)
 #: To steer only, from a single passage: d|dh/dt|_min / dV as measured on every lens here
 #: (0.31 dry, A_b 0.074-0.205; 0.37-0.39 wet, A_PB/A_b 0.02: docs/sweeps.md).
 PASSAGE_SLOPE_GUESS = 0.33
@@ -532,9 +538,9 @@ def _next_velocity(lo: float, hi: float | None, est: FoldEstimate, tol: float,
 
     No upper end yet: OVERSHOOT above the lowest estimate (at most GROWTH_MAX x lo), or
     GROWTH x lo while nothing predicts it. With an upper end: the first free slot of
-    PASSAGE_SLOTS above the best estimate (the passages' fit; else the line through the two
-    nearest passages, however far, or from one passage PASSAGE_SLOPE_GUESS, if that falls
-    in the bracket; else the branch's estimate
+    PASSAGE_SLOTS (farthest first) above the best estimate (the passages' fit; else the
+    line through the two nearest passages, however far, or from one passage
+    PASSAGE_SLOPE_GUESS, if that falls in the bracket; else the branch's estimate
     in the bracket; else the bracket's geometric mean); with every slot taken, the bracket
     split at that estimate (kept inside its middle half).
     """

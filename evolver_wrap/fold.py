@@ -174,6 +174,8 @@ PASSAGE_NEAR = 0.12
 PASSAGE_POINTS = 3
 #: Smallest relative uncertainty claimed for a fold from passages.
 PASSAGE_FLOOR = 1e-3
+#: A line through two passages: its uncertainty, as a fraction of its extrapolation.
+PASSAGE_LINE_ERROR = 0.1
 
 
 @dataclass(frozen=True)
@@ -215,8 +217,9 @@ def fold_from_passages(v: Sequence[float], speed: Sequence[float],
     With three points the estimate is the quadratic's zero nearest them; the uncertainty is
     the largest distance from it of the straight lines' zeros (through the nearest pair,
     the farther pair and all three): the curvature's effect, measured. With two points:
-    the line's zero, its uncertainty a quarter of its extrapolation (on the dry lenses the
-    line's error is 1-3 % of extrapolations of 1-3 %, docs/critical.md). Either is at least
+    the line's zero, its uncertainty PASSAGE_LINE_ERROR of its extrapolation (on the dry
+    lenses the line's error is 1-3 % of extrapolations of 1.3-14 %, docs/sweeps.md). Either
+    is at least
     PASSAGE_FLOOR of the estimate: the lines' zeros scatter by 0.03-0.05 % about the
     theory's fold even when the nearest run is within 0.5 % of it (the simulation's own
     resolution)."""
@@ -251,7 +254,7 @@ def fold_from_passages(v: Sequence[float], speed: Sequence[float],
     if len(va) == 3:
         u = max(abs(x - centre) for x in est.values())
     else:
-        u = 0.25 * (va[0] - centre)
+        u = PASSAGE_LINE_ERROR * (va[0] - centre)
     u = max(u, PASSAGE_FLOOR * centre)
     return PassageEstimate(float(centre), float(u), est, [float(x) for x in va],
                            [float(x) for x in sa])

@@ -219,11 +219,15 @@ RATIOS = (0.0, 0.005, 0.01, 0.02)
 #: Fold searches: the relative bracket width reached (dry: the theory is checked to
 #: +-0.5 %; wet: an uncertainty of +-1 %).
 FOLD_TOL = {"dry": 0.01, "wet": 0.02}
+#: Fig. 7's steep end: steady points at these fractions of each size's fold (A_PB/A_b 0.01).
+FIG7_BRANCH = (0.85, 0.95)
 
 
 def _fig7_sweep(out: Path, quick: bool) -> tuple[Scene, dict[str, list[float]], Path]:
     areas = AREAS[1:3] if quick else AREAS
-    velocities = [1.0, 2.0] if quick else [0.5, 1.0, 1.5, 2.0, 2.5, 3.0]
+    # up to 2.0 (below 0.8 of every size's fold); the steep end comes from the fold
+    # searches (their branch points at FIG7_BRANCH of the fold, and the fold itself)
+    velocities = [1.0, 2.0] if quick else [0.5, 1.0, 1.5, 2.0]
     extra = {**QUICK, "numerics.t_max": 1.0} if quick else {"numerics.t_max": 6.0}
     base = DEFAULT_SCENE.with_overrides({**WET, **extra})
     return (base, {"lens.area": list(areas), "drive.velocity": velocities},
@@ -247,7 +251,8 @@ def _fig8_searches(out: Path, quick: bool) -> list[dict[str, Any]]:
             tol = 0.1 if quick else FOLD_TOL["wet" if ratio > 0 else "dry"]
             searches.append({"scene": DEFAULT_SCENE.with_overrides(o), "tol": tol,
                              "out": runs / f"ratio{ratio:g}_A{area:g}", "method": "fold",
-                             "ratio": ratio, "area": area})
+                             "ratio": ratio, "area": area,
+                             "branch": FIG7_BRANCH if ratio == 0.01 and not quick else ()})
     return searches
 
 
@@ -291,11 +296,18 @@ def fig7(out: Path, quick: bool = False, workers: int | None = None) -> list[Pat
                          "velocity": r["drive.velocity"], "status": r["status"],
                          "run_dir": r["run_dir"]})
     folds = {}
+    ends = []
     for spec in _fig8_searches(out, quick):
         if spec["ratio"] != 0.01 or spec["area"] not in grid["lens.area"]:
             continue
         res = _search(spec)
         folds[spec["area"]] = (res.velocity, res.uncertainty)
+        near = [t for t in res.trials if t.passage_height is not None and res.velocity
+                and t.velocity <= 1.1 * res.velocity]
+        if near:  # the branch's end: h where the runs just past the fold pass slowest
+            ends.append({"area": spec["area"], "source": "fold", "velocity": res.velocity,
+                         "velocity_uncertainty": res.uncertainty, "status": "fold",
+                         "height": min(near, key=lambda t: t.velocity).passage_height})
         for t in res.trials:
             if t.verdict == "lo" and t.velocity >= 0.5 * (res.velocity or 0):
                 rows.append({"area": spec["area"], "source": "fold search",
@@ -313,15 +325,22 @@ def fig7(out: Path, quick: bool = False, workers: int | None = None) -> list[Pat
             if area in folds and folds[area][0] is not None:
                 vc, u = folds[area]
                 ax.axvspan(vc - (u or 0), vc + (u or 0), color=f"C{i}", alpha=0.25, lw=0)
+            end = [e for e in ends if e["area"] == area]
+            if col == "height" and end and not ok.empty:
+                last = ok.iloc[-1]
+                ax.plot([last["velocity"], end[0]["velocity"]], [last["height"],
+                        end[0]["height"]], ":", color=f"C{i}", lw=1)
+                ax.plot(end[0]["velocity"], end[0]["height"], "*", color=f"C{i}", ms=8)
     _label_panels(axes, "driving velocity V_d",
                   ("steady lens height h", "steady rotation angle phi (rad)"))
     axes[0].legend(fontsize=8)
     fig.suptitle("Steady states, A_PB/A_b = 0.01, theta = 0.18 (o grid, squares: fold "
-                 "search; band: the fold, Fig. 8)")
+                 "search; band: the fold, Fig. 8; star: h where runs past it pass slowest)")
     fig.tight_layout()
-    fold_rows = pd.DataFrame([{"area": a, "source": "fold", "velocity": v,
-                               "velocity_uncertainty": u, "status": "fold"}
-                              for a, (v, u) in folds.items()])
+    with_end = {e["area"] for e in ends}
+    fold_rows = pd.DataFrame(ends + [{"area": a, "source": "fold", "velocity": v,
+                                      "velocity_uncertainty": u, "status": "fold"}
+                                     for a, (v, u) in folds.items() if a not in with_end])
     return _save(out, "fig7", fig, pd.concat([pts, fold_rows], ignore_index=True))
 
 

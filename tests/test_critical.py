@@ -159,9 +159,22 @@ def test_fold_search_brackets_the_theory_without_it(fold_run):
     _, out, res = fold_run
     vc = theory.critical_velocity(0.205).velocity
     assert res.method == "fold" and res.converged, res.reason
-    assert res.v_lo <= vc <= res.v_hi and (res.v_hi - res.v_lo) / res.v_hi < 0.1
-    assert res.velocity == pytest.approx((res.v_lo + res.v_hi) / 2, rel=1e-5)
-    assert res.uncertainty == pytest.approx((res.v_hi - res.v_lo) / 2, rel=1e-5)
+    assert res.v_lo <= vc <= res.v_hi
+    assert res.v_lo <= res.velocity <= res.v_hi
+    assert res.uncertainty <= 0.1 / 2 * res.velocity
+    # the uncertainty is honest: it holds the theory's fold (the numerics' own fold is
+    # within 0.05 % of it, bench/near_fold.py --branch)
+    assert abs(res.velocity - vc) <= res.uncertainty + 5e-4 * vc
+    if res.fold["velocity_from"] == "bracket":
+        assert res.velocity == pytest.approx((res.v_lo + res.v_hi) / 2, rel=1e-5)
+        assert (res.v_hi - res.v_lo) / res.v_hi < 0.1
+    else:  # from the passages of runs past the fold: their evidence is recorded
+        assert res.fold["velocity_from"] == "passages"
+        pas = res.fold["passages"]
+        assert pas["velocity"] == pytest.approx(res.velocity) and len(pas["velocities"]) >= 2
+        assert all(v > res.velocity for v in pas["velocities"])
+        speeds = {p["velocity"]: p["speed"] for p in res.fold["passage_points"]}
+        assert [speeds[v] for v in pas["velocities"]] == pas["speeds"]
     doc = read_json(out / "critical.json")
     assert doc["method"] == "fold" and doc["seed"]["source"].startswith("v_start")
     # the first run starts from rest, every later one from the fastest steady state before it
@@ -174,7 +187,7 @@ def test_fold_search_brackets_the_theory_without_it(fold_run):
             if fastest is None or r["velocity"] > fastest[0]:
                 fastest = (r["velocity"], r["run_dir"])
     # the evidence: the steady points and the estimators that steered the search
-    assert len(doc["result"]["fold"]["points"]) >= 2
+    assert len(doc["result"]["fold"]["points"]) >= 1
     assert doc["result"]["rel_uncertainty"] == pytest.approx(res.uncertainty / res.velocity)
 
 
