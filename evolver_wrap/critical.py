@@ -309,9 +309,12 @@ class _Search:
         if p is not None:
             t.passage_speed, t.passage_interior, t.passage_height = p.speed, p.interior, p.value
 
-    def passages(self) -> tuple[list[float], list[float]]:
-        """Velocities and slowest speeds of the runs that passed the fold's ghost."""
-        ps = [t for t in self.decided("hi") if t.passage_speed]
+    def passages(self, interior: bool = True) -> tuple[list[float], list[float]]:
+        """Velocities and slowest speeds of the runs that passed the fold's ghost (with
+        ``interior``, only those whose slowest point lies inside the run: the normal form's
+        speed, not the start's)."""
+        ps = [t for t in self.decided("hi")
+              if t.passage_speed and (t.passage_interior or not interior)]
         return [t.velocity for t in ps], [float(t.passage_speed or 0.0) for t in ps]
 
     def evaluate(self, vs: Sequence[float], warm: Path | None | str = "nearest") -> None:
@@ -528,6 +531,11 @@ PASSAGE_SLOPE_GUESS = 0.33
 OVERSHOOT = 0.05
 #: A slot is taken by any run within this relative distance of it.
 SLOT_WIDTH = 0.01
+#: A run placed past the fold starts from the fastest steady state at most this fraction of
+#: its velocity: from a state near the fold's ghost (dry A_b 0.074 from V_d 6.0, 1.6 % below
+#: it) runs 8-17 % past it speed up from their start and their slowest speed, the start's
+#: transient, put the fold 0.43 % high.
+PASSAGE_START = 0.85
 
 
 def _next_velocity(lo: float, hi: float | None, est: FoldEstimate, tol: float,
@@ -581,7 +589,8 @@ def fold_search(scene: Scene, tol: float = 0.01, out: str | Path = Path("runs/cr
     fold), bounds the fold from above; its slowest |dh/dt| on the way (its passage of the
     ghost of the steady state) is ``|a| (V - V_c)`` near the fold, and the next runs fill
     PASSAGE_SLOTS above the fold estimated from the passages
-    (:func:`evolver_wrap.fold.fold_from_passages`), each from the fastest steady state. A
+    (:func:`evolver_wrap.fold.fold_from_passages`), each from the fastest steady state at
+    most PASSAGE_START of its velocity (so that it crosses the ghost, not starts on it). A
     t_max run is continued once (``extend``) and then judged by its tail.
 
     Stops when two or three passages near the fold give it to a relative uncertainty
@@ -639,7 +648,13 @@ def fold_search(scene: Scene, tol: float = 0.01, out: str | Path = Path("runs/cr
             reason = f"fold not located to tol after {max_runs} velocities"
             break
         steady = s.decided("lo")
-        s.evaluate([v], warm=Path(steady[-1].run_dir) if steady else None)
+        start = steady[-1] if steady else None
+        if hi is not None and steady:
+            # a run placed past the fold starts well below it, so that it crosses the
+            # ghost (an interior passage) instead of starting on it
+            far = [t for t in steady if t.velocity <= PASSAGE_START * v]
+            start = far[-1] if far else steady[0]
+        s.evaluate([v], warm=Path(start.run_dir) if start else None)
         if s.errors():
             t = s.errors()[0]
             reason = f"run at V_d={t.velocity:g} ended {t.status}: {t.reason}"
@@ -667,7 +682,7 @@ def fold_search(scene: Scene, tol: float = 0.01, out: str | Path = Path("runs/cr
             converged, reason = True, "bracket narrower than tol"
             break
         v = _next_velocity(lo, hi, est, tol, pas, [t.velocity for t in s.trials],
-                           s.passages())
+                           s.passages(interior=False))
         if v in s.verdict:
             reason = f"bracket [{lo:g}, {hi:g}] cannot be split at {_DIGITS} digits"
             converged = hi is not None and (hi - lo) / hi < 2 * tol

@@ -18,7 +18,7 @@ import pytest
 
 from evolver_wrap import theory
 from evolver_wrap.cli import main
-from evolver_wrap.critical import critical_velocity_search, warm_start_source
+from evolver_wrap.critical import PASSAGE_START, critical_velocity_search, warm_start_source
 from evolver_wrap.files import read_json
 from evolver_wrap.scene import DEFAULT_SCENE, Scene, SceneError
 
@@ -177,12 +177,21 @@ def test_fold_search_brackets_the_theory_without_it(fold_run):
         assert [speeds[v] for v in pas["velocities"]] == pas["speeds"]
     doc = read_json(out / "critical.json")
     assert doc["method"] == "fold" and doc["seed"]["source"].startswith("v_start")
-    # the first run starts from rest, every later one from the fastest steady state before it
+    # the first run starts from rest, every later one from the fastest steady state before
+    # it; once a run has left the branch, from the fastest at most PASSAGE_START of its own
     fastest: tuple[float, str] | None = None
+    steady: list[tuple[float, str]] = []
+    left = False
     for r in doc["runs"]:
         if not r["extended"]:
-            assert r["warm_from"] == (fastest[1] if fastest else None)
+            if left and steady:
+                far = [x for x in steady if x[0] <= PASSAGE_START * r["velocity"]]
+                assert r["warm_from"] == (far[-1] if far else steady[0])[1]
+            else:
+                assert r["warm_from"] == (fastest[1] if fastest else None)
+        left = left or r["verdict"] == "hi"
         if r["verdict"] == "lo":
+            steady = sorted([*steady, (r["velocity"], r["run_dir"])])
             assert r["rate"] > 0 and r["height_limit"] > 0
             if fastest is None or r["velocity"] > fastest[0]:
                 fastest = (r["velocity"], r["run_dir"])
