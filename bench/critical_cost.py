@@ -4,10 +4,12 @@ function of the cost of the search (issue 15).
 
 (i)  Real Evolver fold searches (``evolver-wrap critical``, method ``fold``: continuation
      along V_d from V_d = 1, default ``fast`` numerics, t_max 6) for the dry lenses, at two
-     or three tolerances (the bracket width reached). Each setting runs in its own directory
-     from an empty cache, so its cost is its own: CPU seconds summed over its Evolver runs,
-     and the number of runs. The error is the reported V_c (bracket midpoint) against the
-     dry-limit theory's fold, and each search's own uncertainty is printed beside it.
+     or three tolerances (the search stops when its uncertainty is at most tol / 2 of V_c:
+     the passages' fit, or half the bracket). Each setting runs in its own directory from
+     an empty cache, so its cost is its own: CPU seconds summed over its Evolver runs, and
+     the number of runs. The error is the reported V_c (the passages' fit, or the bracket's
+     midpoint) against the dry-limit theory's fold, and each search's own uncertainty is
+     printed beside it (``theory_inside``: the theory's V_c within velocity -+ uncertainty).
 (ii) The fold estimators alone on the theory's exact branch (no Evolver): points at fractions
      of V_c, the error of the branch estimators (cubic V(h), sqrt normal form, and a
      quadratic V(h) for comparison): the truncation error of the fits that steer the search
@@ -59,8 +61,9 @@ def one_search(area: float, tol: float, root: Path, keep: bool = False) -> dict:
             "rel_error": None if res.velocity is None else res.velocity / vc - 1,
             "rel_uncertainty": (None if res.uncertainty is None or not res.velocity
                                 else res.uncertainty / res.velocity),
-            "theory_inside": (res.v_lo is not None and res.v_hi is not None
-                              and res.v_lo <= vc <= res.v_hi),
+            "theory_inside": (res.velocity is not None and res.uncertainty is not None
+                              and abs(res.velocity - vc) <= res.uncertainty),
+            "velocity_from": (res.fold or {}).get("velocity_from"),
             "runs": len(res.trials), "cpu_s": cpu, "wall_s": wall,
             "converged": res.converged, "reason": res.reason}
 

@@ -118,3 +118,24 @@ def test_fold_from_passages_recovers_the_fold_with_an_honest_uncertainty():
     assert fold_from_passages(v, s[::-1]) is None
     # a fit below the fastest steady run is not the fold
     assert fold_from_passages(v, s, v_lo=1.01 * vc) is None
+
+
+def test_the_search_places_runs_past_the_fold_farthest_first():
+    from evolver_wrap.critical import PASSAGE_SLOTS, _next_velocity
+    from evolver_wrap.fold import FoldEstimate
+
+    none = FoldEstimate(None, None)
+    # no run past the fold yet, nothing predicts it: x 1.5
+    assert _next_velocity(1.0, None, none, 0.01) == 1.5
+    # two passages (any distance) steer: the first slot is the farthest above their line
+    passages = ([4.8, 5.0], [0.25, 0.31])  # line: zero at 4.8 - 0.25 / 0.3 = 3.9667
+    zero = 4.8 - 0.25 / 0.3
+    v = _next_velocity(1.5, 4.8, none, 0.01, None, [1.0, 1.5, 4.8, 5.0], passages)
+    assert v == pytest.approx(zero * (1 + PASSAGE_SLOTS[0]), rel=1e-4)
+    # that slot taken: the next one, nearer the fold
+    v2 = _next_velocity(1.5, 4.8, none, 0.01, None, [1.0, 1.5, 4.8, 5.0, v], passages)
+    assert v2 == pytest.approx(zero * (1 + PASSAGE_SLOTS[1]), rel=1e-4)
+    # every slot taken: the bracket is split about the estimate, inside its middle half
+    tried = [1.0, 1.5, 4.8, 5.0] + [zero * (1 + f) for f in PASSAGE_SLOTS]
+    v3 = _next_velocity(1.5, 4.8, none, 0.01, None, tried, passages)
+    assert 1.5 + 0.25 * 3.3 <= v3 <= 1.5 + 0.75 * 3.3
