@@ -527,8 +527,10 @@ PASSAGE_SLOTS = (0.12, 0.08, 0.04)
 #: To steer only, from a single passage: d|dh/dt|_min / dV as measured on every lens here
 #: (0.31 dry, A_b 0.074-0.205; 0.37-0.39 wet, A_PB/A_b 0.02: docs/sweeps.md).
 PASSAGE_SLOPE_GUESS = 0.33
-#: No upper end yet: the next run goes this far above the lowest predicted fold.
-OVERSHOOT = 0.05
+#: No upper end yet: the next run goes this far above the lowest predicted fold (the rate's
+#: zero from runs far below it is low by 3-8 %: with 5 % the wet A_b 0.295 landed 1 % past
+#: the fold, 12 time units to decide, where 10 % past it leaves the branch in 2.4).
+OVERSHOOT = 0.15
 #: A slot is taken by any run within this relative distance of it.
 SLOT_WIDTH = 0.01
 #: A run placed past the fold starts from the fastest steady state at most this fraction of

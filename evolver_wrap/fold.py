@@ -214,9 +214,13 @@ def fold_from_passages(v: Sequence[float], speed: Sequence[float],
     when three runs are near enough): None with fewer than two interior passages within
     PASSAGE_NEAR of the nearest, or when the speeds do not fall towards the fold.
 
-    With three points the estimate is the quadratic's zero nearest them; the uncertainty is
-    the largest distance from it of the straight lines' zeros (through the nearest pair,
-    the farther pair and all three): the curvature's effect, measured. With two points:
+    With three points the estimate is the zero of the least-squares line through them; the
+    uncertainty is the largest distance from it of the other fits' zeros (the lines through
+    the nearest and the farther pair, the quadratic through all three): the curvature's
+    effect, measured. (The quadratic is not the estimate: 8-14 % past the fold of the dry
+    A_b 0.131 it put it 0.29 % low where the lines were within -0.05 … +0.1 % of the theory;
+    the speed is that close to linear there, and a parabola through three such points
+    extrapolates their scatter.) With two points:
     the line's zero, its uncertainty PASSAGE_LINE_ERROR of its extrapolation (on the dry
     lenses the line's error is 1-3 % of extrapolations of 1.3-14 %, docs/sweeps.md). Either
     is at least
@@ -248,7 +252,7 @@ def fold_from_passages(v: Sequence[float], speed: Sequence[float],
         roots = [float(r.real) for r in np.roots(c) if abs(r.imag) < 1e-12 and r.real < va[0]]
         if roots:
             est["quadratic"] = max(roots)
-    centre = est.get("quadratic", z12)
+    centre = est.get("line_all", z12)
     if not centre < va[0] or (v_lo is not None and centre < v_lo):
         return None
     if len(va) == 3:

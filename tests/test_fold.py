@@ -108,7 +108,8 @@ def test_fold_from_passages_recovers_the_fold_with_an_honest_uncertainty():
     s = a * (v - vc) + c * (v - vc) ** 2
     est = fold_from_passages(v, s)
     assert est is not None and len(est.velocities) == 3
-    assert est.velocity == pytest.approx(vc, rel=1e-9)  # the quadratic is exact here
+    assert est.estimates["quadratic"] == pytest.approx(vc, rel=1e-9)  # exact here
+    assert abs(est.velocity - vc) <= est.uncertainty  # the line's error is held
     assert est.uncertainty > 0  # the lines' zeros differ by the curvature
     line = fold_from_passages(v[:2], s[:2])
     assert abs(line.velocity - vc) <= line.uncertainty  # the two-point bound holds
