@@ -107,8 +107,8 @@ class Passage:
     (:func:`evolver_wrap.fold.fold_from_passages`). Started from a steady state just below
     the fold, or far above it, the run's speed hardly changes before it speeds up
     (``interior`` False: less than PASSAGE_CONTRAST between its slowest point and its
-    start); its slowest speed is still the normal form's there, the start's transient left
-    out (the first bin)."""
+    start, or less than PASSAGE_END to its end); its slowest speed is then the start's (or
+    the cut end's), not the normal form's, and it only steers a search."""
 
     speed: float  #: the slowest |d(value)/dt| between the run's ends
     t: float  #: when (centre of the bin pair)
@@ -119,9 +119,13 @@ class Passage:
         return asdict(self)
 
 
-#: A passage's slowest point counts as interior when the speed at both ends of the run is at
-#: least this many times larger.
+#: A passage's slowest point counts as interior when the speed at the run's start is at least
+#: this many times larger ...
 PASSAGE_CONTRAST = 1.5
+#: ... and at its end this many (a wet lens detaches, its bulk border meeting the wall's,
+#: soon after the ghost, before it has sped up much: A_b 0.131, A_PB/A_b 0.01, 8-12 % past
+#: the fold, ends at 1.3-1.4 times its slowest speed).
+PASSAGE_END = 1.1
 
 
 def passage(ts: pd.DataFrame, column: str = "height", width: float = BIN) -> Passage | None:
@@ -137,6 +141,6 @@ def passage(ts: pd.DataFrame, column: str = "height", width: float = BIN) -> Pas
     # the first change carries the start's own transient, the last the detachment
     i = 1 + int(np.argmin(speed[1:-1])) if len(speed) > 2 else int(np.argmin(speed))
     s = float(speed[i])
-    interior = bool(speed[0] >= PASSAGE_CONTRAST * s and speed[-1] >= PASSAGE_CONTRAST * s)
+    interior = bool(speed[0] >= PASSAGE_CONTRAST * s and speed[-1] >= PASSAGE_END * s)
     return Passage(s, float(t[0] + (i + 1) * width), float((hb[i] + hb[i + 1]) / 2),
                    interior)
