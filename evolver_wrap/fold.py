@@ -216,14 +216,16 @@ def fold_from_passages(v: Sequence[float], speed: Sequence[float],
 
     With three points the estimate is the zero of the least-squares line through them; the
     uncertainty is the largest distance from it of the other fits' zeros (the lines through
-    the nearest and the farther pair, the quadratic through all three): the curvature's
-    effect, measured. (The quadratic is not the estimate: 8-14 % past the fold of the dry
-    A_b 0.131 it put it 0.29 % low where the lines were within -0.05 … +0.1 % of the theory;
-    the speed is that close to linear there, and a parabola through three such points
-    extrapolates their scatter.) With two points:
+    the nearest and the farther pair, the quadratic through all three: the curvature's
+    effect, measured), and at least PASSAGE_LINE_ERROR of the extrapolation from the
+    nearest passage (the dry A_b 0.074 through passages 8-15 % past its fold: lines within
+    0.05 % of each other, 0.18 % below the theory's). (The quadratic is not the estimate:
+    8-14 % past the fold of the dry A_b 0.131 it put it 0.29 % low where the lines were
+    within -0.05 … +0.1 % of the theory; the speed is that close to linear there, and a
+    parabola through three such points extrapolates their scatter.) With two points:
     the line's zero, its uncertainty PASSAGE_LINE_ERROR of its extrapolation (on the dry
-    lenses the line's error is 1-3 % of extrapolations of 1.3-14 %, docs/sweeps.md). Either
-    is at least
+    lenses the line's error is 1-3 % of extrapolations of 1.3-14 %, docs/sweeps.md). Every
+    uncertainty is at least
     PASSAGE_FLOOR of the estimate: the lines' zeros scatter by 0.03-0.05 % about the
     theory's fold even when the nearest run is within 0.5 % of it (the simulation's own
     resolution)."""
@@ -255,10 +257,8 @@ def fold_from_passages(v: Sequence[float], speed: Sequence[float],
     centre = est.get("line_all", z12)
     if not centre < va[0] or (v_lo is not None and centre < v_lo):
         return None
+    u = max(PASSAGE_LINE_ERROR * (va[0] - centre), PASSAGE_FLOOR * centre)
     if len(va) == 3:
-        u = max(abs(x - centre) for x in est.values())
-    else:
-        u = PASSAGE_LINE_ERROR * (va[0] - centre)
-    u = max(u, PASSAGE_FLOOR * centre)
+        u = max(u, *(abs(x - centre) for x in est.values()))
     return PassageEstimate(float(centre), float(u), est, [float(x) for x in va],
                            [float(x) for x in sa])
