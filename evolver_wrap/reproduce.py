@@ -225,9 +225,10 @@ FIG7_BRANCH = (0.85, 0.95)
 
 def _fig7_sweep(out: Path, quick: bool) -> tuple[Scene, dict[str, list[float]], Path]:
     areas = AREAS[1:3] if quick else AREAS
-    # up to 2.0 (below 0.8 of every size's fold); the steep end comes from the fold
-    # searches (their branch points at FIG7_BRANCH of the fold, and the fold itself)
-    velocities = [1.0, 2.0] if quick else [0.5, 1.0, 1.5, 2.0]
+    # 0.5 and 2.0 (below 0.8 of every size's fold): the fold searches' steady runs add 1.0
+    # and 1.5 (their first two) and the steep end (their branch points at FIG7_BRANCH of
+    # the fold, and the fold itself)
+    velocities = [1.0, 2.0] if quick else [0.5, 2.0]
     extra = {**QUICK, "numerics.t_max": 1.0} if quick else {"numerics.t_max": 6.0}
     base = DEFAULT_SCENE.with_overrides({**WET, **extra})
     return (base, {"lens.area": list(areas), "drive.velocity": velocities},
@@ -309,7 +310,7 @@ def fig7(out: Path, quick: bool = False, workers: int | None = None) -> list[Pat
                          "velocity_uncertainty": res.uncertainty, "status": "fold",
                          "height": min(near, key=lambda t: t.velocity).passage_height})
         for t in res.trials:
-            if t.verdict == "lo" and t.velocity >= 0.5 * (res.velocity or 0):
+            if t.verdict == "lo":
                 rows.append({"area": spec["area"], "source": "fold search",
                              **_steady_point(t.run_dir)})
     pts = pd.DataFrame(rows).drop_duplicates(subset=["area", "velocity", "source"])
