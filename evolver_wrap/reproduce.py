@@ -219,8 +219,10 @@ RATIOS = (0.0, 0.005, 0.01, 0.02)
 #: Fold searches: the relative bracket width reached (dry: the theory is checked to
 #: +-0.5 %; wet: an uncertainty of +-1 %).
 FOLD_TOL = {"dry": 0.01, "wet": 0.02}
-#: Fig. 7's steep end: steady points at these fractions of each size's fold (A_PB/A_b 0.01).
-FIG7_BRANCH = (0.85, 0.95)
+#: Fig. 7's steep end: steady points at these fractions of each size's fold (A_PB/A_b 0.01),
+#: and the fold's own height (the star). (0.95 too cost 17-24 CPU s per size, relaxing near
+#: the fold: a tenth of the ten minutes `reproduce all` has.)
+FIG7_BRANCH = (0.9,)
 
 
 def _fig7_sweep(out: Path, quick: bool) -> tuple[Scene, dict[str, list[float]], Path]:
@@ -335,8 +337,9 @@ def fig7(out: Path, quick: bool = False, workers: int | None = None) -> list[Pat
     _label_panels(axes, "driving velocity V_d",
                   ("steady lens height h", "steady rotation angle phi (rad)"))
     axes[0].legend(fontsize=8)
-    fig.suptitle("Steady states, A_PB/A_b = 0.01, theta = 0.18 (o grid, squares: fold "
-                 "search; band: the fold, Fig. 8; star: h where runs past it pass slowest)")
+    fig.suptitle("Steady states, A_PB/A_b = 0.01, theta = 0.18\n(o grid; squares: the fold "
+                 "search's runs; band: the fold, Fig. 8; star: h where runs past it pass "
+                 "slowest)", fontsize=10)
     fig.tight_layout()
     with_end = {e["area"] for e in ends}
     fold_rows = pd.DataFrame(ends + [{"area": a, "source": "fold", "velocity": v,
