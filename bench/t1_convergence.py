@@ -58,6 +58,8 @@ CASES: dict[str, tuple[dict[str, Any], float]] = {
                   "drive": {"velocity": 10.0}}, 0.3),
 }
 DT = 2e-4
+#: the measured columns of a row (measure()); the rest of the CSV is derived (d_...)
+N_MEASURED = 16
 
 
 def scene_for(case: str, f: float, g: float, series: str) -> Scene:
@@ -105,6 +107,7 @@ def measure(case: str, f: float, g: float, series: str, runs: Path) -> dict[str,
             "segment_max": n.segment_max,
             "t1_length": n.t1_threshold, "status": s["status"], "cpu_s": s.get("cpu_s"),
             "t_first_t1": t_first, "n_t1": int(s.get("n_t1") or 0),
+            "t_first_vanish": float(s.get("t_first_t1_vanish") or np.nan),
             "n_refused": int(s.get("n_t1_refused") or 0), "t_cross": t_cross,
             "t_zero": t_zero, "t1_times": times}
 
@@ -112,7 +115,7 @@ def measure(case: str, f: float, g: float, series: str, runs: Path) -> dict[str,
 def with_changes(df: pd.DataFrame) -> pd.DataFrame:
     """Relative changes against the f = 1 run of the same case."""
     df = df.copy()
-    for q in ("t_first_t1", "n_t1", "t_cross", "t_zero"):
+    for q in ("t_first_t1", "n_t1", "t_cross", "t_zero", "t_first_vanish"):
         ref = df[(df["f"] == 1.0) & (df["g"] == 1.0)].set_index("case")[q]
         df[f"d_{q}"] = [(v - ref.get(c, np.nan)) / ref.get(c, np.nan)
                         for c, v in zip(df["case"], df[q], strict=True)]
@@ -122,15 +125,16 @@ def with_changes(df: pd.DataFrame) -> pd.DataFrame:
 def table(df: pd.DataFrame) -> str:
     head = ("| case | series | f | dt/dt_1 | dt | segment_max | t1_length | CPU s | t_first_t1 | "
             "change | n_t1 in [0,T] | change | t_cross (L=0.03) | change | t_zero (extrap.) "
-            "| change | status | T1 times |")
-    rows = [head, "|" + "---|" * 18]
+            "| change | t_first_t1_vanish | change | status | T1 times |")
+    rows = [head, "|" + "---|" * 20]
     for r in df.itertuples(index=False):
         rows.append(
             f"| {r.case} | {r.series} | {r.f:g} | {r.g:g} | {r[4]:.1e} | {r.segment_max:.4f} | "
             f"{r.t1_length:.4f} | {r.cpu_s:.1f} | {r.t_first_t1:.4f} | "
             f"{100 * r.d_t_first_t1:+.2f} % | {r.n_t1} | {100 * r.d_n_t1:+.1f} % | "
             f"{r.t_cross:.4f} | {100 * r.d_t_cross:+.2f} % | {r.t_zero:.4f} | "
-            f"{100 * r.d_t_zero:+.2f} % | {r.status} | {r.t1_times} |")
+            f"{100 * r.d_t_zero:+.2f} % | {r.t_first_vanish:.4f} | "
+            f"{100 * r.d_t_first_vanish:+.2f} % | {r.status} | {r.t1_times} |")
     return "\n".join(rows)
 
 
@@ -182,7 +186,7 @@ def main(argv: list[str] | None = None) -> int:
     a.out.mkdir(parents=True, exist_ok=True)
     csv = a.out / "t1_convergence.csv"
     if a.replot:
-        print(write(pd.read_csv(csv).iloc[:, :16], a.out))
+        print(write(pd.read_csv(csv).iloc[:, :N_MEASURED], a.out))
         return 0
     jobs = [(c, 1.0, g, "tied") for c in CASES for g in (1.0, 0.5)]
     jobs += [("staircase", 0.5, 0.25, s) for s in ("tied", "fixed")]
@@ -195,7 +199,7 @@ def main(argv: list[str] | None = None) -> int:
         jobs = [(c, float(f), float(g), series)
                 for c, f, g, series in (j.split(",") for j in a.job)]
     rows: list[dict[str, Any]] = []
-    old = pd.read_csv(csv).iloc[:, :16] if csv.exists() else pd.DataFrame()
+    old = pd.read_csv(csv).iloc[:, :N_MEASURED] if csv.exists() else pd.DataFrame()
     for job in jobs:
         rows.append(measure(*job, a.runs))
         print(rows[-1], flush=True)

@@ -1,9 +1,12 @@
 """The T1 log of a run: every topological change the script made (the ``T1 ...`` lines of
 ``evolver.log``, printed by the t1 block) as ``t1.csv``, and their number for the summary.
 
-A line ``T1 t kind x y film left_before right_before left_after right_after`` gives the
-time, the kind, the place, a film id and the regions (body ids, 0 the downstream gas; a
-boundary as -c, c its constraint) on its two sides before and after. ``t1.csv`` adds the
+A line ``T1 t kind x y film left_before right_before left_after right_after t_vanish`` gives
+the time, the kind, the place, a film id and the regions (body ids, 0 the downstream gas; a
+boundary as -c, c its constraint) on its two sides before and after, and the time the film
+would have reached zero length, extrapolated from its length and rate at the swap
+(``t_vanish``; -1 in the log, empty in ``t1.csv``, where there is none: a region leaving
+the boundary, a film not shrinking; logs of before it have no such field). ``t1.csv`` adds the
 regions' names from ``topology.json`` (``bubble_7``, ...; the walls ``wall_bottom`` (y = 0)
 and ``wall_top`` (y = H), the obstacle ``obstacle``, another boundary ``boundary_<c>``). The kinds:
 
@@ -29,7 +32,7 @@ T1_FILE = "t1.csv"
 #: Names of the boundary constraints (lens.fe.j2: 1 is y = 0, 2 is y = H; 5 the obstacle).
 BOUNDARY_NAMES = {1: "wall_bottom", 2: "wall_top", 5: "obstacle"}
 T1_COLUMNS = ["t", "kind", "x", "y", "film", "left_before", "right_before", "left_after",
-              "right_after", "regions_before", "regions_after"]
+              "right_after", "regions_before", "regions_after", "t_vanish"]
 
 
 def parse_t1_lines(lines: list[str], topo: Topology | None) -> tuple[list[dict[str, Any]], int]:
@@ -49,20 +52,24 @@ def parse_t1_lines(lines: list[str], topo: Topology | None) -> tuple[list[dict[s
         if not line.startswith("T1 "):
             continue
         w = line.split()
-        if len(w) != 10:
+        if len(w) not in (10, 11):
             continue  # a truncated last line of a killed run
         lb, rb, la, ra = (int(x) for x in w[6:10])
+        t_vanish = float(w[10]) if len(w) == 11 else -1.0
         rows.append({"t": float(w[1]), "kind": w[2], "x": float(w[3]), "y": float(w[4]),
                      "film": int(w[5]), "left_before": name(lb), "right_before": name(rb),
                      "left_after": name(la), "right_after": name(ra),
                      "regions_before": f"{name(lb)}|{name(rb)}",
-                     "regions_after": f"{name(la)}|{name(ra)}"})
+                     "regions_after": f"{name(la)}|{name(ra)}",
+                     "t_vanish": t_vanish if t_vanish >= 0 else None})
     return rows, refused
 
 
 def write_t1_log(out: Path, log: Path, topo: Topology | None) -> dict[str, Any]:
-    """Write ``out/t1.csv`` from the log; the summary's fields ``n_t1``, ``n_t1_refused``
-    and ``t_first_t1`` (null with a reason when there was none)."""
+    """Write ``out/t1.csv`` from the log; the summary's fields ``n_t1``, ``n_t1_refused``,
+    ``t_first_t1`` (the time of the first change) and ``t_first_t1_vanish`` (its film's
+    extrapolated vanishing time: independent of the threshold ``t1_length``), null with a
+    reason when there is none."""
     text = log.read_text(errors="replace") if log.exists() else ""
     rows, refused = parse_t1_lines(text.splitlines(), topo)
     buf = io.StringIO()
@@ -70,8 +77,15 @@ def write_t1_log(out: Path, log: Path, topo: Topology | None) -> dict[str, Any]:
     w.writeheader()
     w.writerows(rows)
     atomic_write_text(out / T1_FILE, buf.getvalue())
-    first = min((r["t"] for r in rows), default=None)
-    fields: dict[str, Any] = {"n_t1": len(rows), "n_t1_refused": refused, "t_first_t1": first}
+    first_row = min(rows, key=lambda r: r["t"], default=None)
+    first = first_row["t"] if first_row else None
+    vanish = first_row["t_vanish"] if first_row else None
+    fields: dict[str, Any] = {"n_t1": len(rows), "n_t1_refused": refused, "t_first_t1": first,
+                              "t_first_t1_vanish": vanish}
     if first is None:
         fields["t_first_t1_reason"] = "no T1 in the run"
+    if vanish is None:
+        fields["t_first_t1_vanish_reason"] = ("no T1 in the run" if first is None else
+                                              "the first change's film was not shrinking "
+                                              "(or it was a region leaving the boundary)")
     return fields
