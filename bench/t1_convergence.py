@@ -43,6 +43,7 @@ import numpy as np
 import pandas as pd
 
 from evolver_wrap.builders import random_foam
+from evolver_wrap.evolver import EvolverError
 from evolver_wrap.files import atomic_write_text
 from evolver_wrap.run import run
 from evolver_wrap.scene import Scene
@@ -94,15 +95,23 @@ def film_readings(r: Any, t_first: float) -> tuple[float, float]:
 def measure(case: str, f: float, g: float, series: str, runs: Path) -> dict[str, Any]:
     random_foam.SHORTEST_FILM_SEGMENTS = 3.0 / f  # the same start at every f
     scene = scene_for(case, f, g, series)
-    r = run(scene, runs / f"{case}_{series}_f{f:g}_g{g:g}", overwrite=True, progress=False)
-    random_foam.SHORTEST_FILM_SEGMENTS = 3.0
+    n = scene.numerics
+    try:
+        r = run(scene, runs / f"{case}_{series}_f{f:g}_g{g:g}", overwrite=True, progress=False)
+    except EvolverError as e:  # a run that stops itself is a row too (its reason the status)
+        return {"case": case, "series": series, "f": f, "g": g, "dt": n.dt,
+                "segment_max": n.segment_max, "t1_length": n.t1_threshold,
+                "status": f"failed: {str(e).split(' (log')[0]}", "cpu_s": np.nan,
+                "t_first_t1": np.nan, "n_t1": 0, "t_first_vanish": np.nan, "n_refused": 0,
+                "t_cross": np.nan, "t_zero": np.nan, "t1_times": ""}
+    finally:
+        random_foam.SHORTEST_FILM_SEGMENTS = 3.0
     s = r.summary
     t_first = s.get("t_first_t1")
     t_first = float("nan") if t_first is None else float(t_first)
     t_cross, t_zero = film_readings(r, t_first) if t_first == t_first else (np.nan, np.nan)
     t1 = pd.read_csv(r.path / "t1.csv") if (r.path / "t1.csv").exists() else pd.DataFrame()
     times = " ".join(f"{t:.4f}" for t in t1["t"]) if len(t1) else ""
-    n = scene.numerics
     return {"case": case, "series": series, "f": f, "g": g, "dt": n.dt,
             "segment_max": n.segment_max,
             "t1_length": n.t1_threshold, "status": s["status"], "cpu_s": s.get("cpu_s"),

@@ -127,12 +127,10 @@ def test_random_foam_t1s_are_not_undone(foam_run):
 
 @pytest.mark.evolver
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason=(
-    "measured: 4.8e-4 per unit time (bubble 1, t in [0.04, 0.15]) at dt 2e-4, 2.0e-4 at dt 1e-4: "
-    "the step's O(dt) area error, not the T1s (test below); area_feedback = 0 restores nothing"))
 def test_random_foam_areas_do_not_drift_once_the_moved_area_is_paid_back(foam_run):
     """Largest |d(A/A_0)/dt| over the stretches between the T1s (each from one payback
-    after a T1), every bubble: below 1e-4 per unit time."""
+    after a T1), every bubble: below 1e-4 per unit time (measured 4.8e-4 with the open-loop
+    rates of before, 2.2e-5 aiming each step at the target areas, docs/stability.md)."""
     drift = _drift(foam_run, 0.6)
     print("largest area drift per unit time:", max(drift.values()))
     assert max(drift.values()) < 1e-4
@@ -140,13 +138,15 @@ def test_random_foam_areas_do_not_drift_once_the_moved_area_is_paid_back(foam_ru
 
 @pytest.mark.evolver
 @pytest.mark.slow
-def test_random_foam_area_drift_is_the_time_step_error(foam_run, foam_run_half_dt):
-    """The drift between the T1s is first order in dt (the area rates are imposed to O(dt)
-    per step and nothing restores the areas, area_feedback = 0): it halves with dt."""
+def test_random_foam_area_drift_is_not_the_time_step_error(foam_run, foam_run_half_dt):
+    """With the open-loop rates the drift between the T1s was first order in dt (4.8e-4 at
+    dt, 2.0e-4 at dt / 2 to t = 0.3: each region lagged its target by one step's corner
+    sweep). Aimed at the targets, each step's residual is taken up by the next: the drift
+    is below 1e-4 per unit time at both steps, not a step error that halves with dt."""
     d1 = max(_drift(foam_run, 0.3).values())
     d2 = max(_drift(foam_run_half_dt, 0.3).values())
     print("largest area drift per unit time to t = 0.3, dt and dt / 2:", d1, d2)
-    assert d2 < 0.6 * d1
+    assert d1 < 1e-4 and d2 < 1e-4
 
 
 def test_the_flip_flop_check_sees_a_swap_undone_and_a_film_swapped_twice():
