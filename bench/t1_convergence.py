@@ -60,7 +60,9 @@ CASES: dict[str, tuple[dict[str, Any], float]] = {
 }
 DT = 2e-4
 #: the measured columns of a row (measure()); the rest of the CSV is derived (d_...)
-N_MEASURED = 16
+MEASURED = ["case", "series", "f", "g", "dt", "segment_max", "t1_length", "status", "cpu_s",
+            "t_first_t1", "n_t1", "t_first_vanish", "n_refused", "t_cross", "t_zero",
+            "t1_times"]
 
 
 def scene_for(case: str, f: float, g: float, series: str) -> Scene:
@@ -195,7 +197,7 @@ def main(argv: list[str] | None = None) -> int:
     a.out.mkdir(parents=True, exist_ok=True)
     csv = a.out / "t1_convergence.csv"
     if a.replot:
-        print(write(pd.read_csv(csv).iloc[:, :N_MEASURED], a.out))
+        print(write(pd.read_csv(csv).reindex(columns=MEASURED), a.out))
         return 0
     jobs = [(c, 1.0, g, "tied") for c in CASES for g in (1.0, 0.5)]
     jobs += [("staircase", 0.5, 0.25, s) for s in ("tied", "fixed")]
@@ -208,7 +210,7 @@ def main(argv: list[str] | None = None) -> int:
         jobs = [(c, float(f), float(g), series)
                 for c, f, g, series in (j.split(",") for j in a.job)]
     rows: list[dict[str, Any]] = []
-    old = pd.read_csv(csv).iloc[:, :N_MEASURED] if csv.exists() else pd.DataFrame()
+    old = pd.read_csv(csv).reindex(columns=MEASURED) if csv.exists() else pd.DataFrame()
     for job in jobs:
         rows.append(measure(*job, a.runs))
         print(rows[-1], flush=True)
