@@ -223,8 +223,8 @@ def _wall_t1_block() -> str:
     arrays = "\n".join(f"define {a} {t}[2]" for a, t in (
         ("film_left", "integer"), ("film_right", "integer"), ("film_tension", "real"),
         ("film_dp", "real"), ("film_w", "real"), ("film_k", "real"), ("film_len", "real"),
-        ("film_side", "integer"), ("t1_flen", "real"), ("t1_nj", "integer"),
-        ("t1_nw", "integer")))
+        ("film_side", "integer"), ("t1_flen", "real"), ("t1_fprev", "real"),
+        ("t1_nj", "integer"), ("t1_nw", "integer")))
     return f"""nfilms := 2
 nregions := 3
 {arrays}
@@ -232,7 +232,7 @@ define t1_vol real[3]
 define t1_debt real[3]
 t1_length := 0.012
 n_t1 := 0; steps := 0; t_now := 0; guard_grace := 0; status_code := 0; fail_reason := "none"
-seg_min := 0.004
+seg_min := 0.004; dt := 2e-4
 function integer t1_edges(integer fid) {{
   local nn;
   nn := 0;
@@ -260,7 +260,8 @@ quit
 """
     out = _run_lines(tmp_path / "piece", "wall_t1_piece.fe", piece)
     (t1,) = [w for w in out if w[0] == "T1"]
-    assert t1[2] == "wall" and t1[5:] == ["3", "3", "-1", "1", "2"]  # C|wall -> A|B
+    assert t1[2] == "wall" and t1[5:10] == ["3", "3", "-1", "1", "2"]  # C|wall -> A|B
+    assert t1[10] == "-1"  # a piece of boundary: no vanishing time
     (state,) = [w for w in out if w[0] == "STATE"]
     assert state[1:] == ["0", "3", "1", "1", "2"]
     (junction,) = [w for w in out if w[0] == "JUNCTION"]
@@ -281,7 +282,7 @@ quit
 """
     out = _run_lines(tmp_path / "junction", "wall_t1_junction.fe", junction)
     (t1,) = [w for w in out if w[0] == "T1"]
-    assert t1[2] == "wall" and t1[5:] == ["1", "2", "1", "3", "-1"]  # A|B -> C|wall
+    assert t1[2] == "wall" and t1[5:10] == ["1", "2", "1", "3", "-1"]  # A|B -> C|wall
     (state,) = [w for w in out if w[0] == "STATE"]
     assert state[1:] == ["0", "3", "1", "0", "0"]  # film 1's slot is free
     contacts = sorted(float(w[1]) for w in out if w[0] == "CONTACT")

@@ -161,3 +161,20 @@ def test_the_flip_flop_check_sees_a_swap_undone_and_a_film_swapped_twice():
     assert flip_flops(undone) == [(0.1, 0.12, 4)]
     assert flip_flops(twice) == [(0.1, 0.13, 7)]
     assert flip_flops(apart) == []
+
+
+def test_t1_lines_carry_the_films_vanishing_time(tmp_path):
+    """``t_vanish`` (the log's last field) goes to t1.csv, empty where the log has -1, and the
+    first change's one to the summary as ``t_first_t1_vanish``; a log of before (ten fields)
+    still parses."""
+    from evolver_wrap.t1 import parse_t1_lines, write_t1_log
+
+    lines = ["T1 0.0376 interior 0.78 0.68 12 5 7 8 4 0.04501", "T1 0.05 wall 1.0 0 5 3 -1 1 2 -1",
+             "T1 0.06 interior 0.5 0.4 3 1 2 3 0"]
+    rows, _ = parse_t1_lines(lines, None)
+    assert [r["t_vanish"] for r in rows] == [0.04501, None, None]
+    (tmp_path / "evolver.log").write_text("\n".join(lines) + "\n")
+    fields = write_t1_log(tmp_path, tmp_path / "evolver.log", None)
+    assert fields["t_first_t1"] == 0.0376 and fields["t_first_t1_vanish"] == 0.04501
+    t1 = pd.read_csv(tmp_path / "t1.csv")
+    assert list(t1.columns[-1:]) == ["t_vanish"] and t1["t_vanish"].isna().sum() == 2
