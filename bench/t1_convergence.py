@@ -3,16 +3,19 @@
 number of T1s in [0, T] when the segments and dt are refined.
 
 The default (``fast``) mesh is scaled by a factor f (segment_min, segment_max,
-end_segment_max, interior_segment_min times f) and dt by a factor g. Halving both (g = f =
-0.5) is not possible with the implicit (Crank-Nicolson, theta 0.5) step: it doubles
-dt / segment_min^2 and the staircase ends in ``mesh_oscillation`` at t = 0.003, in the
-start-up (measured). So the ladder is g = f^2 (the ``fine`` preset's rule: mesh halved, dt
-quartered), and dt alone halved on the default mesh (f = 1, g = 0.5). Two series:
+end_segment_max, interior_segment_min times f) and dt by a factor g: dt alone halved on the
+default mesh (f = 1, g = 0.5), both halved (f = g = 0.5: the random foam goes on; the
+staircase ends in ``mesh_oscillation`` at t = 0.003, in the start-up, with the implicit
+Crank-Nicolson step at twice dt / segment_min^2, a row of its own), and g = f^2 (the
+``fine`` preset's rule: mesh halved, dt quartered). A run that stops itself is a row with
+its reason as status. Two series:
 
 * ``tied``: t1_length = segment_max (the default: the threshold is refined with the mesh);
 * ``fixed``: t1_length held at the f = 1 value (0.012) while the mesh is refined.
 
-Each run also gives two mesh-independent readings of the swapped film's shrinking, from
+Each run gives the first T1's extrapolated vanishing time from its own ``t1.csv``
+(``t_first_vanish``: t + L / (-dL/dt) at the swap, summary ``t_first_t1_vanish``, which does
+not move with the threshold) and two more readings of the swapped film's shrinking, from
 ``films.csv``: the time it crosses a fixed length L* (``t_cross``, L* = 0.03, above every
 threshold) and the time its length, extrapolated linearly from the last ten reports before
 the T1, would reach 0 (``t_zero``).
@@ -23,7 +26,7 @@ V_d = 10, dt 2e-4 at g = 1, to T = 0.3: two interior T1s by then; to t = 1, six)
 foam's start removes films shorter than 3 segment_max by T1s on the polygons; that length
 is held at its f = 1 value (3 x 0.012) so that every resolution starts from the same foam.
 
-    python bench/t1_convergence.py                 # f = 1 (g = 1, 0.5), f = 0.5 (g = 0.25)
+    python bench/t1_convergence.py                 # f = 1 (g = 1, 0.5), f = 0.5 (g = 0.5, 0.25)
     python bench/t1_convergence.py --quarter       # + the staircase at f = 0.25, g = 1/16
     python bench/t1_convergence.py --job random20,0.5,0.25,fixed   # one run
     python bench/t1_convergence.py --replot        # table and figure again from the CSV
@@ -200,8 +203,8 @@ def main(argv: list[str] | None = None) -> int:
         print(write(pd.read_csv(csv).reindex(columns=MEASURED), a.out))
         return 0
     jobs = [(c, 1.0, g, "tied") for c in CASES for g in (1.0, 0.5)]
-    jobs += [("staircase", 0.5, 0.25, s) for s in ("tied", "fixed")]
-    jobs += [("random20", 0.5, 0.25, "tied")]
+    jobs += [(c, 0.5, g, "tied") for c in CASES for g in (0.5, 0.25)]
+    jobs += [(c, 0.5, 0.25, "fixed") for c in CASES]
     if a.quarter:
         jobs += [("staircase", 0.25, 1 / 16, s) for s in ("tied", "fixed")]
     if a.only:
