@@ -178,7 +178,7 @@ def plot(df: pd.DataFrame, path: Path) -> None:
 
 
 def write(df: pd.DataFrame, out: Path) -> str:
-    df = with_changes(df)
+    df = with_changes(df.assign(t1_times=df["t1_times"].fillna("")))
     df.to_csv(out / "t1_convergence.csv", index=False)
     md = table(df)
     atomic_write_text(out / "t1_convergence.md", md + "\n")
