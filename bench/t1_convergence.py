@@ -3,16 +3,19 @@
 number of T1s in [0, T] when the segments and dt are refined.
 
 The default (``fast``) mesh is scaled by a factor f (segment_min, segment_max,
-end_segment_max, interior_segment_min times f) and dt by a factor g. Halving both (g = f =
-0.5) is not possible with the implicit (Crank-Nicolson, theta 0.5) step: it doubles
-dt / segment_min^2 and the staircase ends in ``mesh_oscillation`` at t = 0.003, in the
-start-up (measured). So the ladder is g = f^2 (the ``fine`` preset's rule: mesh halved, dt
-quartered), and dt alone halved on the default mesh (f = 1, g = 0.5). Two series:
+end_segment_max, interior_segment_min times f) and dt by a factor g: dt alone halved on the
+default mesh (f = 1, g = 0.5), both halved (f = g = 0.5: the random foam goes on; the
+staircase ends in ``mesh_oscillation`` at t = 0.003, in the start-up, with the implicit
+Crank-Nicolson step at twice dt / segment_min^2, a row of its own), and g = f^2 (the
+``fine`` preset's rule: mesh halved, dt quartered). A run that stops itself is a row with
+its reason as status. Two series:
 
 * ``tied``: t1_length = segment_max (the default: the threshold is refined with the mesh);
 * ``fixed``: t1_length held at the f = 1 value (0.012) while the mesh is refined.
 
-Each run also gives two mesh-independent readings of the swapped film's shrinking, from
+Each run gives the first T1's extrapolated vanishing time from its own ``t1.csv``
+(``t_first_vanish``: t + L / (-dL/dt) at the swap, summary ``t_first_t1_vanish``, which does
+not move with the threshold) and two more readings of the swapped film's shrinking, from
 ``films.csv``: the time it crosses a fixed length L* (``t_cross``, L* = 0.03, above every
 threshold) and the time its length, extrapolated linearly from the last ten reports before
 the T1, would reach 0 (``t_zero``).
@@ -23,7 +26,7 @@ V_d = 10, dt 2e-4 at g = 1, to T = 0.3: two interior T1s by then; to t = 1, six)
 foam's start removes films shorter than 3 segment_max by T1s on the polygons; that length
 is held at its f = 1 value (3 x 0.012) so that every resolution starts from the same foam.
 
-    python bench/t1_convergence.py                 # f = 1 (g = 1, 0.5), f = 0.5 (g = 0.25)
+    python bench/t1_convergence.py                 # f = 1 (g = 1, 0.5), f = 0.5 (g = 0.5, 0.25)
     python bench/t1_convergence.py --quarter       # + the staircase at f = 0.25, g = 1/16
     python bench/t1_convergence.py --job random20,0.5,0.25,fixed   # one run
     python bench/t1_convergence.py --replot        # table and figure again from the CSV
@@ -43,6 +46,7 @@ import numpy as np
 import pandas as pd
 
 from evolver_wrap.builders import random_foam
+from evolver_wrap.evolver import EvolverError
 from evolver_wrap.files import atomic_write_text
 from evolver_wrap.run import run
 from evolver_wrap.scene import Scene
@@ -58,6 +62,10 @@ CASES: dict[str, tuple[dict[str, Any], float]] = {
                   "drive": {"velocity": 10.0}}, 0.3),
 }
 DT = 2e-4
+#: the measured columns of a row (measure()); the rest of the CSV is derived (d_...)
+MEASURED = ["case", "series", "f", "g", "dt", "segment_max", "t1_length", "status", "cpu_s",
+            "t_first_t1", "n_t1", "t_first_vanish", "n_refused", "t_cross", "t_zero",
+            "t1_times"]
 
 
 def scene_for(case: str, f: float, g: float, series: str) -> Scene:
@@ -92,19 +100,28 @@ def film_readings(r: Any, t_first: float) -> tuple[float, float]:
 def measure(case: str, f: float, g: float, series: str, runs: Path) -> dict[str, Any]:
     random_foam.SHORTEST_FILM_SEGMENTS = 3.0 / f  # the same start at every f
     scene = scene_for(case, f, g, series)
-    r = run(scene, runs / f"{case}_{series}_f{f:g}_g{g:g}", overwrite=True, progress=False)
-    random_foam.SHORTEST_FILM_SEGMENTS = 3.0
+    n = scene.numerics
+    try:
+        r = run(scene, runs / f"{case}_{series}_f{f:g}_g{g:g}", overwrite=True, progress=False)
+    except EvolverError as e:  # a run that stops itself is a row too (its reason the status)
+        return {"case": case, "series": series, "f": f, "g": g, "dt": n.dt,
+                "segment_max": n.segment_max, "t1_length": n.t1_threshold,
+                "status": f"failed: {str(e).split(' (log')[0]}", "cpu_s": np.nan,
+                "t_first_t1": np.nan, "n_t1": 0, "t_first_vanish": np.nan, "n_refused": 0,
+                "t_cross": np.nan, "t_zero": np.nan, "t1_times": ""}
+    finally:
+        random_foam.SHORTEST_FILM_SEGMENTS = 3.0
     s = r.summary
     t_first = s.get("t_first_t1")
     t_first = float("nan") if t_first is None else float(t_first)
     t_cross, t_zero = film_readings(r, t_first) if t_first == t_first else (np.nan, np.nan)
     t1 = pd.read_csv(r.path / "t1.csv") if (r.path / "t1.csv").exists() else pd.DataFrame()
     times = " ".join(f"{t:.4f}" for t in t1["t"]) if len(t1) else ""
-    n = scene.numerics
     return {"case": case, "series": series, "f": f, "g": g, "dt": n.dt,
             "segment_max": n.segment_max,
             "t1_length": n.t1_threshold, "status": s["status"], "cpu_s": s.get("cpu_s"),
             "t_first_t1": t_first, "n_t1": int(s.get("n_t1") or 0),
+            "t_first_vanish": float(s.get("t_first_t1_vanish") or np.nan),
             "n_refused": int(s.get("n_t1_refused") or 0), "t_cross": t_cross,
             "t_zero": t_zero, "t1_times": times}
 
@@ -112,7 +129,7 @@ def measure(case: str, f: float, g: float, series: str, runs: Path) -> dict[str,
 def with_changes(df: pd.DataFrame) -> pd.DataFrame:
     """Relative changes against the f = 1 run of the same case."""
     df = df.copy()
-    for q in ("t_first_t1", "n_t1", "t_cross", "t_zero"):
+    for q in ("t_first_t1", "n_t1", "t_cross", "t_zero", "t_first_vanish"):
         ref = df[(df["f"] == 1.0) & (df["g"] == 1.0)].set_index("case")[q]
         df[f"d_{q}"] = [(v - ref.get(c, np.nan)) / ref.get(c, np.nan)
                         for c, v in zip(df["case"], df[q], strict=True)]
@@ -122,15 +139,16 @@ def with_changes(df: pd.DataFrame) -> pd.DataFrame:
 def table(df: pd.DataFrame) -> str:
     head = ("| case | series | f | dt/dt_1 | dt | segment_max | t1_length | CPU s | t_first_t1 | "
             "change | n_t1 in [0,T] | change | t_cross (L=0.03) | change | t_zero (extrap.) "
-            "| change | status | T1 times |")
-    rows = [head, "|" + "---|" * 18]
+            "| change | t_first_t1_vanish | change | status | T1 times |")
+    rows = [head, "|" + "---|" * 20]
     for r in df.itertuples(index=False):
         rows.append(
             f"| {r.case} | {r.series} | {r.f:g} | {r.g:g} | {r[4]:.1e} | {r.segment_max:.4f} | "
             f"{r.t1_length:.4f} | {r.cpu_s:.1f} | {r.t_first_t1:.4f} | "
             f"{100 * r.d_t_first_t1:+.2f} % | {r.n_t1} | {100 * r.d_n_t1:+.1f} % | "
             f"{r.t_cross:.4f} | {100 * r.d_t_cross:+.2f} % | {r.t_zero:.4f} | "
-            f"{100 * r.d_t_zero:+.2f} % | {r.status} | {r.t1_times} |")
+            f"{100 * r.d_t_zero:+.2f} % | {r.t_first_vanish:.4f} | "
+            f"{100 * r.d_t_first_vanish:+.2f} % | {r.status} | {r.t1_times} |")
     return "\n".join(rows)
 
 
@@ -160,7 +178,7 @@ def plot(df: pd.DataFrame, path: Path) -> None:
 
 
 def write(df: pd.DataFrame, out: Path) -> str:
-    df = with_changes(df)
+    df = with_changes(df.assign(t1_times=df["t1_times"].fillna("")))
     df.to_csv(out / "t1_convergence.csv", index=False)
     md = table(df)
     atomic_write_text(out / "t1_convergence.md", md + "\n")
@@ -182,11 +200,11 @@ def main(argv: list[str] | None = None) -> int:
     a.out.mkdir(parents=True, exist_ok=True)
     csv = a.out / "t1_convergence.csv"
     if a.replot:
-        print(write(pd.read_csv(csv).iloc[:, :16], a.out))
+        print(write(pd.read_csv(csv).reindex(columns=MEASURED), a.out))
         return 0
     jobs = [(c, 1.0, g, "tied") for c in CASES for g in (1.0, 0.5)]
-    jobs += [("staircase", 0.5, 0.25, s) for s in ("tied", "fixed")]
-    jobs += [("random20", 0.5, 0.25, "tied")]
+    jobs += [(c, 0.5, g, "tied") for c in CASES for g in (0.5, 0.25)]
+    jobs += [(c, 0.5, 0.25, "fixed") for c in CASES]
     if a.quarter:
         jobs += [("staircase", 0.25, 1 / 16, s) for s in ("tied", "fixed")]
     if a.only:
@@ -195,7 +213,7 @@ def main(argv: list[str] | None = None) -> int:
         jobs = [(c, float(f), float(g), series)
                 for c, f, g, series in (j.split(",") for j in a.job)]
     rows: list[dict[str, Any]] = []
-    old = pd.read_csv(csv).iloc[:, :16] if csv.exists() else pd.DataFrame()
+    old = pd.read_csv(csv).reindex(columns=MEASURED) if csv.exists() else pd.DataFrame()
     for job in jobs:
         rows.append(measure(*job, a.runs))
         print(rows[-1], flush=True)

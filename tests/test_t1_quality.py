@@ -127,12 +127,10 @@ def test_random_foam_t1s_are_not_undone(foam_run):
 
 @pytest.mark.evolver
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason=(
-    "measured: 4.8e-4 per unit time (bubble 1, t in [0.04, 0.15]) at dt 2e-4, 2.0e-4 at dt 1e-4: "
-    "the step's O(dt) area error, not the T1s (test below); area_feedback = 0 restores nothing"))
 def test_random_foam_areas_do_not_drift_once_the_moved_area_is_paid_back(foam_run):
     """Largest |d(A/A_0)/dt| over the stretches between the T1s (each from one payback
-    after a T1), every bubble: below 1e-4 per unit time."""
+    after a T1), every bubble: below 1e-4 per unit time (measured 4.8e-4 with the open-loop
+    rates of before, 2.2e-5 aiming each step at the target areas, docs/stability.md)."""
     drift = _drift(foam_run, 0.6)
     print("largest area drift per unit time:", max(drift.values()))
     assert max(drift.values()) < 1e-4
@@ -140,13 +138,15 @@ def test_random_foam_areas_do_not_drift_once_the_moved_area_is_paid_back(foam_ru
 
 @pytest.mark.evolver
 @pytest.mark.slow
-def test_random_foam_area_drift_is_the_time_step_error(foam_run, foam_run_half_dt):
-    """The drift between the T1s is first order in dt (the area rates are imposed to O(dt)
-    per step and nothing restores the areas, area_feedback = 0): it halves with dt."""
+def test_random_foam_area_drift_is_not_the_time_step_error(foam_run, foam_run_half_dt):
+    """With the open-loop rates the drift between the T1s was first order in dt (4.8e-4 at
+    dt, 2.0e-4 at dt / 2 to t = 0.3: each region lagged its target by one step's corner
+    sweep). Aimed at the targets, each step's residual is taken up by the next: the drift
+    is below 1e-4 per unit time at both steps, not a step error that halves with dt."""
     d1 = max(_drift(foam_run, 0.3).values())
     d2 = max(_drift(foam_run_half_dt, 0.3).values())
     print("largest area drift per unit time to t = 0.3, dt and dt / 2:", d1, d2)
-    assert d2 < 0.6 * d1
+    assert d1 < 1e-4 and d2 < 1e-4
 
 
 def test_the_flip_flop_check_sees_a_swap_undone_and_a_film_swapped_twice():
@@ -161,3 +161,20 @@ def test_the_flip_flop_check_sees_a_swap_undone_and_a_film_swapped_twice():
     assert flip_flops(undone) == [(0.1, 0.12, 4)]
     assert flip_flops(twice) == [(0.1, 0.13, 7)]
     assert flip_flops(apart) == []
+
+
+def test_t1_lines_carry_the_films_vanishing_time(tmp_path):
+    """``t_vanish`` (the log's last field) goes to t1.csv, empty where the log has -1, and the
+    first change's one to the summary as ``t_first_t1_vanish``; a log of before (ten fields)
+    still parses."""
+    from evolver_wrap.t1 import parse_t1_lines, write_t1_log
+
+    lines = ["T1 0.0376 interior 0.78 0.68 12 5 7 8 4 0.04501", "T1 0.05 wall 1.0 0 5 3 -1 1 2 -1",
+             "T1 0.06 interior 0.5 0.4 3 1 2 3 0"]
+    rows, _ = parse_t1_lines(lines, None)
+    assert [r["t_vanish"] for r in rows] == [0.04501, None, None]
+    (tmp_path / "evolver.log").write_text("\n".join(lines) + "\n")
+    fields = write_t1_log(tmp_path, tmp_path / "evolver.log", None)
+    assert fields["t_first_t1"] == 0.0376 and fields["t_first_t1_vanish"] == 0.04501
+    t1 = pd.read_csv(tmp_path / "t1.csv")
+    assert list(t1.columns[-1:]) == ["t_vanish"] and t1["t_vanish"].isna().sum() == 2
