@@ -206,16 +206,13 @@ def test_a_symmetric_static_foam_exerts_no_force(tmp_path):
 @pytest.mark.slow
 def test_a_driven_symmetric_foam_drags_the_obstacle_downstream(tmp_path):
     """V_d = 1: a positive drag, no lift (up-down symmetry), areas kept, contacts on the
-    circle; the run stops when a film at the obstacle shrinks away (a wall T1, not yet
-    written)."""
-    from evolver_wrap.evolver import SimulationFailed
-    from evolver_wrap.run import Run, run
+    circle, up to just before the first T1 at the obstacle (t = 0.0956: the upstream
+    junction reaches it; past it: tests/test_obstacle_t1.py)."""
+    from evolver_wrap.run import run
 
     scene = Scene.from_toml(SYMMETRIC).with_overrides({"drive.velocity": 1.0,
-                                                      "numerics.t_max": 0.3})
-    with pytest.raises(SimulationFailed, match="wall_t1_needed"):
-        run(scene, tmp_path / "symd", progress=False)
-    r = Run(tmp_path / "symd")
+                                                      "numerics.t_max": 0.095})
+    r = run(scene, tmp_path / "symd", progress=False)
     s, ts = r.summary, r.timeseries
     assert s["obstacle_drag"] > 1.0  # measured 1.45 over [0, 0.096]
     assert ts["obstacle_force_x"].iloc[-1] > ts["obstacle_force_x"].iloc[5] > 0
