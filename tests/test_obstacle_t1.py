@@ -180,3 +180,43 @@ def test_the_driven_symmetric_foam_flows_past_its_obstacle_t1s(symmetric_run):
         print(f"T1 at {t}: largest contact error 5 steps later {err:.2e} rad")
         assert err < 1e-3
     assert_obstacle_invariants(r.geometry())
+
+
+def random_round_obstacle(t_max: float, **numerics) -> Scene:
+    """bench/obstacle_drag.py's foam: 40 bubbles, L = 2, seed 1, obstacle (1, 0.5), r 0.2."""
+    return Scene.from_dict({"foam": {"kind": "random", "bubbles": 40, "length": 2.0,
+                                     "seed": 1},
+                            "obstacle": {"x": 1.0, "y": 0.5, "radius": 0.2},
+                            "drive": {"velocity": 1.0},
+                            "numerics": {"t_max": t_max, "dump_interval": 0.05, **numerics}})
+
+
+@pytest.mark.evolver
+@pytest.mark.slow
+def test_the_random_foam_flows_past_the_obstacle_to_a_displacement_of_one(tmp_path):
+    """The 40-bubble foam at V_d = 1 (dt 1e-4) to X = 1, five times the old stop at the
+    first contact change (X = 0.2): T1s at the obstacle and elsewhere, none refused, the
+    invariants on the final dump."""
+    from evolver_wrap.run import run
+
+    r = run(random_round_obstacle(1.0, dt=1e-4), tmp_path / "rf40", progress=False)
+    s = r.summary
+    t1 = pd.read_csv(r.path / "t1.csv")
+    at_ob = t1[(t1["regions_before"] + t1["regions_after"]).str.contains("obstacle")]
+    print(s["n_t1"], "T1s,", len(at_ob), "at the obstacle; drag", s["obstacle_drag"])
+    assert s["status"] == "t_max" and s["n_t1_refused"] == 0
+    assert len(at_ob) >= 5
+    assert_obstacle_invariants(r.geometry())
+
+
+@pytest.mark.evolver
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason=(
+    "measured: at the default dt 4e-4 the run fails at t = 0.3648 (segment_blowup): two "
+    "bubbles leave the obstacle 0.005 apart (t = 0.356, 0.3608) and the second new "
+    "junction, 0.07 from the first, oscillates step by step; at dt 1e-4 it goes on"))
+def test_the_random_foam_survives_its_obstacle_t1_cascade_at_the_default_dt(tmp_path):
+    from evolver_wrap.run import run
+
+    r = run(random_round_obstacle(0.42), tmp_path / "rf40d", progress=False)
+    assert r.summary["status"] == "t_max"
