@@ -66,9 +66,9 @@ def facet_report(dump) -> list[dict]:
         if gaps:
             ts = math.atan2(p[0, 1] - cy, p[0, 0] - cx)
             te = math.atan2(p[-1, 1] - cy, p[-1, 0] - cx)
-            th = np.linspace(te, te - (te - ts) % (2 * math.pi), 4001)
-            ax, ay = cx + r * np.cos(th), cy + r * np.sin(th)
-            area -= np.sum(0.5 * (ay[1:] + ay[:-1]) * (ax[1:] - ax[:-1]))
+            # -integral(y dx) along the arc, exactly: y dx = -(cy + r sin t) r sin t dt
+            prim = lambda t: -cy * r * math.cos(t) + r * r * (t / 2 - math.sin(2 * t) / 4)  # noqa: E731
+            area += prim(te - (te - ts) % (2 * math.pi)) - prim(te)
         vc = body.get("volconst", 0.0)
         out.append({"body": int(bid), "n_facets": len(body["facets"]), "gaps": gaps,
                     "ends_on_obstacle": (tl[0] in on and hd[-1] in on) if gaps else None,
