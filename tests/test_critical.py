@@ -209,17 +209,17 @@ def test_fold_search_refuses_bad_input(tmp_path):
         critical_velocity_search(DEFAULT_SCENE, out=tmp_path, max_runs=1)
 
 
-#: Measured 2026-12-17, default numerics (the lens's extrapolated stop rule): 0.074 6.0893
-#: (-0.16 %), 0.131 4.7981 (-0.035 %). The searches of 2026-12-15 missed (-1.24 %, -0.54 %):
-#: they ran without the second-order corner rule; the numerics' own fold is within 0.05 %
-#: of the theory's (bench/near_fold.py --branch: A_b 0.074 steady up to 0.998 V_c), see
-#: REPRODUCTION.md, Fig. 8.
+#: Measured 2026-12-17 with the passage fit (bench/critical_cost.py, tol 0.01): -0.066 %
+#: (A_b 0.074), -0.034 %, -0.044 %, -0.036 %, 30-48 CPU s each; the bracket searches of that
+#: morning: -0.16 %, -0.035 %, +0.16 %, +0.13 %. The searches of 2026-12-15 missed (-1.24 %,
+#: -0.54 %): they ran without the second-order corner rule; the numerics' own fold is within
+#: 0.05 % of the theory's (bench/near_fold.py --branch), see REPRODUCTION.md, Fig. 8.
 @pytest.mark.slow
 @pytest.mark.evolver
 @pytest.mark.parametrize("area", [0.074, 0.131, 0.205, 0.295])
 def test_dry_fold_within_half_a_percent_of_the_theory(area, tmp_path, request):
     """Issue 15's acceptance: tol 0.01 from V_d = 1 (no theory), default numerics (about
-    9 min for the four: only with ``pytest -m slow``)."""
+    3 CPU min for the four: only with ``pytest -m slow``); the uncertainty holds the theory."""
     if "slow" not in (request.config.getoption("markexpr") or ""):
         pytest.skip("long fold searches: run with pytest -m slow")
     scene = DEFAULT_SCENE.with_overrides({"lens.area": area, "numerics.t_max": 6.0})
@@ -227,6 +227,7 @@ def test_dry_fold_within_half_a_percent_of_the_theory(area, tmp_path, request):
     vc = theory.critical_velocity(area).velocity
     assert res.converged, res.reason
     assert abs(res.velocity / vc - 1) < 0.005
+    assert abs(res.velocity - vc) <= res.uncertainty + 5e-4 * vc
     assert not res.undecided
 
 
