@@ -59,7 +59,7 @@ CASES: dict[str, tuple[dict[str, Any], float]] = {
     "staircase": ({"foam": {"kind": "staircase", "bubbles": 3, "bubble_area": 0.3},
                    "drive": {"velocity": 15.0}}, 0.25),
     "random20": ({"foam": {"kind": "random", "bubbles": 20, "seed": 1, "polydispersity": 0.2},
-                  "drive": {"velocity": 10.0}}, 0.3),
+                  "drive": {"velocity": 10.0}}, 0.6),
 }
 DT = 2e-4
 #: the measured columns of a row (measure()); the rest of the CSV is derived (d_...)

@@ -28,7 +28,7 @@ TOML sections and keys::
     [numerics]  dt, segment_min, segment_max, precision ("d"|"ld"|"q"), t_max,
                 steady_tol, steady_window, report_interval, dump_interval,
                 area_feedback, detach_length, minimise_steps, junction_iterations,
-                timeout_s, t1_length, on_detach ("stop" | "continue")
+                timeout_s, t1_length, t1_horizon, on_detach ("stop" | "continue")
 """
 
 from __future__ import annotations
@@ -295,6 +295,9 @@ class Numerics:
     #: a film between two junctions shorter than this is swapped by a T1 (foams that can
     #: rearrange); 0 = segment_max
     t1_length: float = 0.0
+    #: ... and only if it is vanishing: at its present rate it would reach zero length within
+    #: this time (0 = the foam's time scale, mean bubble diameter / V_d; docs/t1.md)
+    t1_horizon: float = 0.0
     #: what a lens does when it detaches (its leading film vanishes): "stop" (status
     #: detached) or "continue" (dry only: the spanning film leaves the lens behind by a wall
     #: T1 and the run goes on; t_detached is still recorded)
@@ -383,6 +386,8 @@ class Scene:
         d["numerics"] = dataclasses.asdict(self.numerics)
         if self.numerics.on_detach == "stop":  # the default: every older scene's hash kept
             del d["numerics"]["on_detach"]
+        if self.numerics.t1_horizon == 0:  # the default: every older scene's hash kept
+            del d["numerics"]["t1_horizon"]
         if self.obstacle is not None:  # absent from every scene without one (hash unchanged)
             d["obstacle"] = dataclasses.asdict(self.obstacle)
         return d
@@ -668,6 +673,8 @@ class Scene:
         _check("numerics.timeout_s", n.timeout_s, n.timeout_s > 0, "> 0")
         _check("numerics.t1_length", n.t1_length, 0 <= n.t1_length <= 0.1 * h,
                f"in [0, {0.1 * h:g}] (0 = segment_max)")
+        _check("numerics.t1_horizon", n.t1_horizon, 0 <= n.t1_horizon < math.inf,
+               "finite and >= 0 (0 = mean bubble diameter / V_d)")
 
 
 def random_length(foam: Foam, width: float) -> float:
