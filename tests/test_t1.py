@@ -455,3 +455,43 @@ def test_lens_above_its_critical_velocity_goes_on_past_detachment(tmp_path):
     x = lens["centroid_x"]
     assert abs(x.iloc[-1] - x.loc[td + 0.2:].iloc[0]) < 1e-3  # the lens stays
     assert lens["n_sides"].iloc[-1] == 1
+
+
+def test_t1_horizon_defaults_to_the_bubble_transit_time_and_keeps_every_scene_hash():
+    s = _scene("staircase")  # three bubbles of area 0.3, V_d = 1
+    assert "t1_horizon" not in s.to_dict()["numerics"]  # the default: hash kept
+    script = render(s).script
+    assert ("t1_horizon := sqrt(4 * 0.29999999999999999 / pi) / (drive_velocity > 0 ? "
+            "drive_velocity : 1e-30)") in script
+    assert "t1_due(fid) then t1_swap(fid)" in script
+    user = s.with_overrides({"numerics.t1_horizon": 0.5})
+    assert "t1_horizon := 0.5   //" in render(user).script and user.hash() != s.hash()
+    with pytest.raises(SceneError, match=r"numerics\.t1_horizon = -1\.0 is out of range"):
+        s.with_overrides({"numerics.t1_horizon": -1.0})
+
+
+def _t1_due_source() -> str:
+    script = render(_scene("staircase")).script
+    start = script.index("function integer t1_due")
+    return script[start:script.index("\n}\n", start) + 3]
+
+
+@pytest.mark.evolver
+def test_t1_due_swaps_a_short_film_only_while_it_is_vanishing(tmp_path):
+    """t1_due on films (length now, one step before): shorter than t1_length and shrinking
+    fast enough to vanish within t1_horizon; below segment_min whatever its rate."""
+    cases = {  # name: (length now, length one step before, due)
+        "fast": (0.010, 0.0101, 1),        # gone in 0.01 / (0.0001 / 2e-4) = 0.02 < 0.05
+        "slow": (0.010, 0.010005, 0),      # gone in 0.4 (it has nearly stopped)
+        "growing": (0.010, 0.009, 0),
+        "long_fast": (0.013, 0.014, 0),    # above t1_length
+        "unresolved": (0.003, 0.003, 1),   # below segment_min: swapped whatever its rate
+    }
+    lines = ["define t1_flen real[5]", "define t1_fprev real[5]", "t1_length := 0.012",
+             "seg_min := 0.004", "dt := 2e-4", "t1_horizon := 0.05", _t1_due_source()]
+    for i, (now, prev, _) in enumerate(cases.values(), start=1):
+        lines.append(f"t1_flen[{i}] := {now}; t1_fprev[{i}] := {prev}")
+    lines += [f'printf "DUE {i} %d\\n", t1_due({i})' for i in range(1, 6)] + ["quit"]
+    out = _run_lines(tmp_path, "t1_cross.fe", "\n".join(lines) + "\n")
+    due = {int(w[1]): int(w[2]) for w in out if w[0] == "DUE"}
+    assert due == {i: c[2] for i, c in enumerate(cases.values(), start=1)}
