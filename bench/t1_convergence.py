@@ -22,7 +22,9 @@ the T1, would reach 0 (``t_zero``).
 
 Cases: the three-bubble staircase (A = 0.3, V_d = 15, dt 2e-4 at g = 1, to T = 0.25: one
 interior then one wall T1) and the random foam (20 bubbles, seed 1, polydispersity 0.2,
-V_d = 10, dt 2e-4 at g = 1, to T = 0.3: two interior T1s by then; to t = 1, six). The random
+V_d = 10, dt 2e-4 at g = 1, to T = 0.6: two interior T1s with the vanishing rule of the t1
+block, six at f = 1 but two at f = 0.5 with the threshold-only rule of before, whose table is
+``results/t1_convergence_threshold_only.md``, to T = 0.3). The random
 foam's start removes films shorter than 3 segment_max by T1s on the polygons; that length
 is held at its f = 1 value (3 x 0.012) so that every resolution starts from the same foam.
 
