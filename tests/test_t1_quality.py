@@ -10,9 +10,19 @@ import pytest
 
 from evolver_wrap.scene import Scene
 
-#: 20 bubbles, seed 1, polydispersity 0.2, V_d = 10, dt 2e-4: six T1s by t = 0.6 (docs/t1.md)
+#: 20 bubbles, seed 1, polydispersity 0.2, V_d = 10, dt 2e-4: two T1s by t = 0.6 with the
+#: default rule (a short film swapped only while it is vanishing), six with the threshold
+#: alone (THRESHOLD_ONLY), four interior and two at the wall (docs/t1.md)
 FOAM = {"foam": {"kind": "random", "bubbles": 20, "seed": 1, "polydispersity": 0.2},
         "drive": {"velocity": 10.0}}
+#: a horizon far beyond the run: every film below t1_length that shrinks is swapped (the rule
+#: of before). The quality tests use it for its six T1s, interior and at the wall: what they
+#: check (the corners after a swap, flip-flops, the area budget) is the swap itself, the
+#: same code whichever rule picks the films.
+THRESHOLD_ONLY = 1e9
+#: the film (bubble_1 | bubble_3) that the threshold alone swaps at t = 0.4612, 0.32 before
+#: it would vanish at its rate then; with the default rule it levels off (docs/t1.md)
+SLOW_FILM = "bubble_1|bubble_3"
 DT = 2e-4
 #: the moved area is paid 10 % per step: after 100 steps 0.9^100 = 3e-5 of it is left
 PAYBACK = 100 * DT
@@ -71,11 +81,13 @@ def flip_flops(t1: pd.DataFrame) -> list[tuple[float, float, int]]:
 
 @pytest.fixture(scope="module")
 def foam_run(tmp_path_factory):
-    """The foam to t = 0.6 (four interior, two wall T1s), a dump every 5 steps."""
+    """The foam to t = 0.6 with the threshold-only rule (four interior, two wall T1s), a
+    dump every 5 steps."""
     from evolver_wrap.run import run
 
     scene = Scene.from_dict({**FOAM, "numerics": {"t_max": 0.6, "dt": DT,
-                                                  "dump_interval": 5 * DT}})
+                                                  "dump_interval": 5 * DT,
+                                                  "t1_horizon": THRESHOLD_ONLY}})
     r = run(scene, tmp_path_factory.mktemp("t1q") / "rf20", progress=False)
     assert r.summary["status"] == "t_max" and r.summary["n_t1_refused"] == 0
     return r
@@ -89,6 +101,18 @@ def foam_run_half_dt(tmp_path_factory):
     scene = Scene.from_dict({**FOAM, "numerics": {"t_max": 0.3, "dt": DT / 2}})
     r = run(scene, tmp_path_factory.mktemp("t1q") / "rf20_half_dt", progress=False)
     assert r.summary["status"] == "t_max"
+    return r
+
+
+@pytest.fixture(scope="module")
+def foam_run_default_rule(tmp_path_factory):
+    """The same foam to t = 0.6 with the default rule."""
+    from evolver_wrap.run import run
+
+    scene = Scene.from_dict({**FOAM, "numerics": {"t_max": 0.6, "dt": DT,
+                                                  "dump_interval": 0.05}})
+    r = run(scene, tmp_path_factory.mktemp("t1q") / "rf20_default", progress=False)
+    assert r.summary["status"] == "t_max" and r.summary["n_t1_refused"] == 0
     return r
 
 
@@ -147,6 +171,33 @@ def test_random_foam_area_drift_is_not_the_time_step_error(foam_run, foam_run_ha
     d2 = max(_drift(foam_run_half_dt, 0.3).values())
     print("largest area drift per unit time to t = 0.3, dt and dt / 2:", d1, d2)
     assert d1 < 1e-4 and d2 < 1e-4
+
+
+@pytest.mark.evolver
+@pytest.mark.slow
+def test_a_short_film_that_is_not_vanishing_is_not_swapped(foam_run, foam_run_default_rule):
+    """With the threshold alone, SLOW_FILM is swapped when it crosses t1_length although at
+    its rate it would vanish only 0.32 later (its t_vanish), far beyond the foam's time scale
+    d_b / V_d; the default rule leaves it: it levels off at a small length (0.0092 at t = 0.6,
+    the same at half the mesh, bench/t1_convergence.py) with its junctions at 120 degrees,
+    and the two T1s that are left are those of the threshold rule, at the same steps."""
+    from evolver_wrap.analysis import corner_angles
+    from evolver_wrap.dump import parse_dump
+
+    forced = _t1(foam_run)
+    pair = set(SLOW_FILM.split("|"))
+    slow = forced[[set(r.split("|")) == pair for r in forced["regions_before"]]]
+    d_b_over_vd = (4 * 0.1 / np.pi) ** 0.5 / 10.0  # mean bubble area 0.1 H^2, V_d = 10
+    assert len(slow) == 1 and slow["t_vanish"].iloc[0] - slow["t"].iloc[0] > 5 * d_b_over_vd
+    t1 = _t1(foam_run_default_rule)
+    assert list(t1["t"]) == list(forced["t"].iloc[:2])
+    assert all(set(r.split("|")) != pair for r in t1["regions_before"])
+    length = foam_run_default_rule.films.set_index("t")[SLOW_FILM]
+    assert 0.004 < length.iloc[-1] < 0.0105  # short (below t1_length), resolved, not gone
+    t_last, last = foam_run_default_rule.dumps()[-1]
+    assert t_last == pytest.approx(0.6)
+    errors = corner_angles(parse_dump(last), corner_rule="extrapolated")["error"].abs()
+    assert errors.max() < 1e-6
 
 
 def test_the_flip_flop_check_sees_a_swap_undone_and_a_film_swapped_twice():
