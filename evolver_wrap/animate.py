@@ -24,6 +24,7 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 from matplotlib.animation import FFMpegWriter, PillowWriter  # noqa: E402
 from matplotlib.collections import LineCollection, PolyCollection  # noqa: E402
+from matplotlib.patches import Circle  # noqa: E402
 
 from .dump import Dump, parse_dump  # noqa: E402
 from .run import Run, RunDirectoryError  # noqa: E402
@@ -140,6 +141,7 @@ def animate(run: Run, path: Path | None = None, *, color_by: str = "pressure",
     fig.colorbar(plt.cm.ScalarMappable(norm=norm, cmap=cmap), ax=ax,
                  label="bubble pressure" if color_by == "pressure" else "number of sides")
     title = _title(run)
+    obstacle = run.scene.obstacle
 
     def draw(i: int) -> None:
         fr, vals = frames[i], values[i]
@@ -152,6 +154,9 @@ def animate(run: Run, path: Path | None = None, *, color_by: str = "pressure",
         if borders:
             ax.add_collection(PolyCollection(borders, facecolors="0.75", edgecolors="none"))
         ax.add_collection(LineCollection(fr.films, colors="k", linewidths=0.8))
+        if obstacle is not None:  # on top: a bubble's outline crosses its arc as a chord
+            ax.add_patch(Circle((obstacle.x, obstacle.y), obstacle.radius, facecolor="0.55",
+                                edgecolor="k", lw=0.8, zorder=3))
         ax.axhline(0, color="0.3", lw=3)
         ax.axhline(width, color="0.3", lw=3)
         ax.set_xlim(x_lo - 0.1 * width, x_hi + 0.1 * width)
