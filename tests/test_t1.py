@@ -219,7 +219,7 @@ def _wall_t1_block() -> str:
     from evolver_wrap.render import environment
 
     block = environment().get_template("blocks/wall_t1.cmd.j2").render(
-        topology=SimpleNamespace(corners=[]), lens=None, numerics=None)
+        topology=SimpleNamespace(corners=[]), lens=None, numerics=None, obstacle=None)
     arrays = "\n".join(f"define {a} {t}[2]" for a, t in (
         ("film_left", "integer"), ("film_right", "integer"), ("film_tension", "real"),
         ("film_dp", "real"), ("film_w", "real"), ("film_k", "real"), ("film_len", "real"),
