@@ -24,6 +24,7 @@ in --runs (a run already finished there is reused; --from-runs never starts Evol
 from __future__ import annotations
 
 import argparse
+import json
 import time
 import traceback
 from pathlib import Path
@@ -53,11 +54,19 @@ def run_name(velocity: float, radius: float) -> str:
     return f"v{velocity:g}_r{radius:g}"
 
 
+def finished(out: Path) -> bool:
+    """A run that ended by itself (not interrupted) is reused."""
+    try:
+        return json.loads((out / "summary.json").read_text())["status"] != "interrupted"
+    except (OSError, ValueError, KeyError):
+        return False
+
+
 def drive(args: argparse.Namespace, velocity: float, radius: float) -> Run | None:
     """One driven run in --runs (reused when its summary is there); None if it failed
     before writing one (its directory is kept)."""
     out = args.runs / run_name(velocity, radius)
-    if not (out / "summary.json").exists() and not args.from_runs:
+    if not finished(out) and not args.from_runs:
         t0 = time.time()
         try:
             run(scene_at(args, velocity, radius), out, overwrite=True, progress=False)
