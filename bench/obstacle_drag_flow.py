@@ -7,7 +7,7 @@ obstacle T1s letting it flow on; dt 1e-4 (the default 4e-4 fails in cascades of 
 T1s, docs/obstacle.md). The flowing drag is the mean of F_x over X in [--x-from, --x-max]
 with its scatter (standard deviation, mean of the saw-tooth's local minima and maxima).
 
-1. r = 0.2 at each of --velocities: fit F = F_0 + c V (and a power law F = a V^b for
+1. r = 0.2 at each of --velocities (default 0.5, 1, 2, 4): fit F = F_0 + c V (and a power law F = a V^b for
    comparison); F_0 is the yield drag estimate.
 2. Quasi-static limit: dumps of the smallest velocity in the flowing window minimised by
    Evolver at their areas (``minimised_force``) against the driven force at those dumps.
@@ -17,7 +17,7 @@ with its scatter (standard deviation, mean of the saw-tooth's local minima and m
 Writes obstacle_drag_flow.md / .csv / .png to --out. One Evolver at a time; runs are kept
 in --runs (a run already finished there is reused; --from-runs never starts Evolver).
 
-    python bench/obstacle_drag_flow.py                 # ~25 CPU min on this machine
+    python bench/obstacle_drag_flow.py                 # ~15 CPU min on this machine
     python bench/obstacle_drag_flow.py --from-runs     # the tables from the runs in --runs
 """
 
@@ -156,7 +156,7 @@ def markdown(df: pd.DataFrame) -> str:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--velocities", type=float, nargs="+", default=[0.25, 0.5, 1.0, 2.0])
+    ap.add_argument("--velocities", type=float, nargs="+", default=[0.5, 1.0, 2.0, 4.0])
     ap.add_argument("--radius", type=float, default=0.2)
     ap.add_argument("--radii", type=float, nargs="*", default=[0.15, 0.3],
                     help="other radii (seed 1 refuses r = 0.1 and 0.35: a film too short)")
