@@ -7,8 +7,8 @@ obstacle T1s letting it flow on; dt 1e-4 (the default 4e-4 fails in cascades of 
 T1s, docs/obstacle.md). The flowing drag is the mean of F_x over X in [--x-from, --x-max]
 with its scatter (standard deviation, mean of the saw-tooth's local minima and maxima).
 
-1. r = 0.2 at each of --velocities (default 0.5, 1, 2, 4): fit F = F_0 + c V (and a power law F = a V^b for
-   comparison); F_0 is the yield drag estimate.
+1. r = 0.2 at each of --velocities (default 0.5, 1, 2, 4): fit F = F_0 + c V (and a power
+   law F = a V^b for comparison); F_0 is the yield drag estimate.
 2. Quasi-static limit: dumps of the smallest velocity in the flowing window minimised by
    Evolver at their areas (``minimised_force``) against the driven force at those dumps.
 3. Size ratio: for each of --radii, --radius-velocities, extrapolated to V -> 0 by the
