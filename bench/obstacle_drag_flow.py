@@ -102,12 +102,14 @@ def flowing_drag(args: argparse.Namespace, r: Run, v: float) -> dict[str, float]
     if not t1.empty:
         at_ob = int((t1["regions_before"] + t1["regions_after"]).str.contains("obstacle").sum())
     pre = x < args.x_from
+    late = (x >= args.x_late) & (x <= args.x_max + 1e-9)
     return {"V_d": v, "status": s["status"], "X_end": v * float(s["t_end"]),
             "F_mean": float(fw.mean()) if fw.size else np.nan,
             "F_std": float(fw.std()) if fw.size else np.nan,
             "F_min_mean": float(fw[lo].mean()) if lo.size else np.nan,
             "F_max_mean": float(fw[hi].mean()) if hi.size else np.nan,
             "n_teeth": int(hi.size),
+            "F_mean_late": float(f[late].mean()) if late.any() else np.nan,
             "F_peak": float(f[pre].max()), "X_peak": float(x[pre][f[pre].argmax()]),
             "n_t1": len(t1), "n_t1_obstacle": at_ob, "cpu_s": float(s.get("cpu_s", np.nan))}
 
@@ -167,6 +169,8 @@ def main() -> None:
     ap.add_argument("--dt", type=float, default=1e-4)
     ap.add_argument("--x-from", type=float, default=0.3, help="flowing window's start")
     ap.add_argument("--x-max", type=float, default=0.7, help="displacement to run to")
+    ap.add_argument("--x-late", type=float, default=0.5,
+                    help="start of a later window (F_mean_late), the check of --x-from")
     ap.add_argument("--x-step", type=float, default=0.05, help="displacement between dumps")
     ap.add_argument("--prominence", type=float, default=0.5,
                     help="of a saw-tooth's local extremum of F_x")
@@ -200,7 +204,8 @@ def main() -> None:
           f"obstacle ({0.5 * args.length:g}, 0.5); dt {args.dt:g}; driven from rest to X = "
           f"{args.x_max:g}. Flowing drag: F_x over X in [{args.x_from:g}, {args.x_max:g}] "
           f"(mean, standard deviation, mean of the local minima / maxima of prominence >= "
-          f"{args.prominence:g}); the elastic peak before it.", "",
+          f"{args.prominence:g}); F_mean_late over [{args.x_late:g}, {args.x_max:g}]; the "
+          "elastic peak before the window.", "",
           "## Every run", "",
           markdown(flow.drop(columns=["status"]).round(4)), ""]
     fit_main = None
@@ -229,9 +234,10 @@ def main() -> None:
         if len(sub) < 2:
             continue
         f = line_fit(sub["V_d"].to_numpy(float), sub["F_mean"].to_numpy(float))
+        g = line_fit(sub["V_d"].to_numpy(float), sub["F_mean_late"].to_numpy(float))
         sizes.append({"radius": rad, "2r/d_b": float(sub["2r/d_b"].iloc[0]),
                       "velocities": " ".join(f"{v:g}" for v in sub["V_d"]),
-                      "F_0": f["F_0"], "c": f["c"],
+                      "F_0": f["F_0"], "c": f["c"], "F_0_late": g["F_0"], "c_late": g["c"],
                       "F_0/(2r/d_b)": f["F_0"] / float(sub["2r/d_b"].iloc[0])})
     sz = pd.DataFrame(sizes)
     if not sz.empty:
