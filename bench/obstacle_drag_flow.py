@@ -31,6 +31,7 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+from obstacle_drag import bubble_diameter, markdown  # bench/, the elastic-loading bench
 
 from evolver_wrap.obstacle import minimised_force
 from evolver_wrap.run import Run, run
@@ -76,12 +77,6 @@ def drive(args: argparse.Namespace, velocity: float, radius: float) -> Run | Non
             print(f"  {out.name}: failed ({traceback.format_exc().splitlines()[-1]})")
         print(f"  {out.name}: {time.time() - t0:.0f} s wall", flush=True)
     return Run(out) if (out / "summary.json").exists() else None
-
-
-def bubble_diameter(args: argparse.Namespace, radius: float) -> float:
-    """d_b = 2 sqrt(A / pi), A the mean bubble area round an obstacle of that radius."""
-    area = (args.length * 1.0 - np.pi * radius**2) / args.bubbles
-    return 2.0 * float(np.sqrt(area / np.pi))
 
 
 def flowing_drag(args: argparse.Namespace, r: Run, v: float) -> dict[str, float]:
@@ -144,16 +139,6 @@ def quasi_static(args: argparse.Namespace, r: Run, v: float) -> pd.DataFrame:
                      "Fx_static": q["force_x"], "Pd_static_H": q["drive_pressure"],
                      "balance_x": q["force_x"] - q["drive_pressure"], "cpu_s": q["cpu_s"]})
     return pd.DataFrame(rows)
-
-
-def markdown(df: pd.DataFrame) -> str:
-    """A pipe table (4 significant digits)."""
-    def cell(v: object) -> str:
-        return f"{v:.4g}" if isinstance(v, float | np.floating) else str(v)
-    head = "| " + " | ".join(str(c) for c in df.columns) + " |"
-    rule = "|" + "---|" * len(df.columns)
-    body = ["| " + " | ".join(cell(v) for v in row) + " |" for row in df.itertuples(index=False)]
-    return "\n".join([head, rule, *body])
 
 
 def main() -> None:
@@ -219,8 +204,12 @@ def main() -> None:
     qs = pd.DataFrame()
     if not main_r.empty:
         v0 = float(main_r["V_d"].iloc[0])
-        if not args.from_runs or (args.runs / f"quasi_static_{run_name(v0, args.radius)}").exists():
+        saved = args.runs / f"quasi_static_{run_name(v0, args.radius)}" / "qs.csv"
+        if args.from_runs:  # start no Evolver: the minimised forces saved by the last run
+            qs = pd.read_csv(saved) if saved.exists() else qs
+        else:
             qs = quasi_static(args, runs[(v0, args.radius)], v0)
+            qs.to_csv(saved, index=False)
         if not qs.empty:
             qs.to_csv(args.out / "obstacle_drag_flow_qs.csv", index=False)
             md += [f"## Quasi-static limit: dumps of V_d = {v0:g} minimised at their areas", "",
