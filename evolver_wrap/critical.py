@@ -644,7 +644,7 @@ def fold_search(scene: Scene, tol: float = 0.01, out: str | Path = Path("runs/cr
     est = FoldEstimate(None, None)
     pas: PassageEstimate | None = None
     lo = hi = None
-    converged, reason = False, ""
+    converged, reason, by_passages = False, "", False
     while True:
         if len(s.verdict) >= max_runs:
             reason = f"fold not located to tol after {max_runs} velocities"
@@ -678,7 +678,7 @@ def fold_search(scene: Scene, tol: float = 0.01, out: str | Path = Path("runs/cr
         pas = fold_from_passages(*s.passages(), v_lo=lo) if hi is not None else None
         _write(out, meta, _fold_result(s, tol, vc, lo, hi, est, False, "in progress", pas))
         if pas is not None and pas.uncertainty <= tol / 2 * pas.velocity:
-            converged, reason = True, "passages fit the fold to tol"
+            converged, reason, by_passages = True, "passages fit the fold to tol", True
             break
         if hi is not None and (hi - lo) / hi < tol:
             converged, reason = True, "bracket narrower than tol"
@@ -690,7 +690,7 @@ def fold_search(scene: Scene, tol: float = 0.01, out: str | Path = Path("runs/cr
             converged = hi is not None and (hi - lo) / hi < 2 * tol
             break
     if converged and branch:
-        vf = _fold_result(s, tol, vc, lo, hi, est, converged, reason, pas).velocity
+        vf = _fold_value(lo, hi, pas if by_passages else None)[0]
         for f in sorted(branch):
             vb = _round(f * (vf or 0.0))
             if vb in s.verdict:
@@ -698,26 +698,32 @@ def fold_search(scene: Scene, tol: float = 0.01, out: str | Path = Path("runs/cr
             below = [t for t in s.decided("lo") if t.velocity < vb]
             s.evaluate([vb], warm=Path(below[-1].run_dir) if below else None)
     meta["warm_start"]["used"] = any(t.warm_from for t in s.trials)
-    res = _fold_result(s, tol, vc, lo, hi, est, converged, reason, pas)
+    res = _fold_result(s, tol, vc, lo, hi, est, converged, reason, pas, by_passages)
     if from_rest and converged and res.velocity is not None:
         res.from_rest = _from_rest(scene, out / "from_rest", res, tol, extend, progress)
     _write(out, meta, res)
     return res
 
 
+def _fold_value(lo: float | None, hi: float | None, used: PassageEstimate | None
+                ) -> tuple[float | None, float | None, str | None]:
+    """The search's value (to 6 digits), uncertainty and source: the passages' fit when it
+    converged the search (``used``); else, with both ends measured, the bracket's midpoint
+    (the other estimates steer the search and are evidence)."""
+    if used is not None:
+        return float(f"{used.velocity:.6g}"), used.uncertainty, "passages"
+    if lo is not None and hi is not None:
+        return float(f"{(lo + hi) / 2:.6g}"), (hi - lo) / 2, "bracket"
+    return None, None, None
+
+
 def _fold_result(s: _Search, tol: float, vc: float | None, lo: float | None,
                  hi: float | None, est: FoldEstimate, converged: bool,
-                 reason: str, pas: PassageEstimate | None = None) -> CriticalSearch:
-    # the passages' fit when it converged the search; else with both ends measured, the
-    # bracket's midpoint (the other estimates steer the search and are evidence)
-    velocity = u = None
-    source = None
-    if converged and pas is not None and reason.startswith("passages"):
-        velocity, u, source = pas.velocity, pas.uncertainty, "passages"
-    elif lo is not None and hi is not None:
-        velocity, u, source = (lo + hi) / 2, (hi - lo) / 2, "bracket"
+                 reason: str, pas: PassageEstimate | None = None,
+                 by_passages: bool = False) -> CriticalSearch:
+    velocity, u, source = _fold_value(lo, hi, pas if by_passages else None)
     return CriticalSearch(
-        velocity=None if velocity is None else float(f"{velocity:.6g}"), v_lo=lo, v_hi=hi,
+        velocity=velocity, v_lo=lo, v_hi=hi,
         tol=tol, converged=converged, reason=reason, theory_velocity=vc,
         trials=list(s.trials),
         undecided=sorted(v for v, k in s.verdict.items() if k == "undecided"),
