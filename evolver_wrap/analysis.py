@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from .boundaries import VK
 from .scene import Scene
 
 #: Run statuses: how the Evolver script ended, or what the wrapper saw.
@@ -164,7 +165,7 @@ def _end_shift(v: pd.DataFrame, chain: list[int]) -> float:
     chain[0]->chain[1] (radians, counter-clockwise positive): kappa l1 / 2 with kappa from the
     turning at chain[2] (as the ``extrapolated`` corner rule, end_tangent.cmd); 0 for a curve
     of fewer than four segments."""
-    if len(chain) < 4 or v.loc[chain[3], "vkind"] != 0:
+    if len(chain) < 4 or v.loc[chain[3], "vkind"] != VK.interior:
         return 0.0
     xy = v.loc[chain[:4], ["x", "y"]].to_numpy(float)
     a, b, c = xy[1] - xy[0], xy[2] - xy[1], xy[3] - xy[2]
@@ -176,7 +177,7 @@ def _chain_from(v: pd.DataFrame, films: pd.DataFrame, start: int, first: int) ->
     """Up to four vertices of a film from its end ``start`` through ``first``, stopping at
     the next corner."""
     chain = [start, first]
-    while len(chain) < 4 and v.loc[chain[-1], "vkind"] == 0:
+    while len(chain) < 4 and v.loc[chain[-1], "vkind"] == VK.interior:
         at = films[((films["v1"] == chain[-1]) | (films["v2"] == chain[-1]))]
         nxt = [int(o) for o in np.where(at["v1"] == chain[-1], at["v2"], at["v1"])
                if int(o) != chain[-2]]
@@ -201,7 +202,8 @@ def corner_angles(dump: Any, contact_angle: float | None = None,
     v, e = dump.vertices, dump.edges
     films = e[e["film"] > 0]
     rows = []
-    for vid, kind in v.loc[v["vkind"].isin([1, 2, 4]), "vkind"].items():
+    corners = v["vkind"].isin([VK.junction, VK.wall_contact, VK.apex])
+    for vid, kind in v.loc[corners, "vkind"].items():
         at = films[(films["v1"] == vid) | (films["v2"] == vid)]
         p = v.loc[vid, ["x", "y"]].to_numpy(float)
         dirs, tens = [], []
@@ -215,7 +217,7 @@ def corner_angles(dump: Any, contact_angle: float | None = None,
                               d[0] * math.sin(sh) + d[1] * math.cos(sh)])
             dirs.append(d)
             tens.append(float(ed["tension"]))
-        if kind == 2:
+        if kind == VK.wall_contact:
             d = dirs[0]
             angle = math.atan2(abs(d[1]), abs(d[0]))
             target = math.pi / 2 if contact_angle is None else contact_angle
@@ -230,7 +232,7 @@ def corner_angles(dump: Any, contact_angle: float | None = None,
                 continue
             angle = math.acos(np.clip(iface[0] @ iface[1], -1, 1))
             target = 2 * contact_angle
-            name = "junction" if kind == 1 else "apex"
+            name = "junction" if kind == VK.junction else "apex"
         rows.append({"vertex": int(vid), "kind": name, "angle": angle, "target": target,
                      "error": angle - target})
     return pd.DataFrame(rows)

@@ -26,6 +26,7 @@ from matplotlib.animation import FFMpegWriter, PillowWriter  # noqa: E402
 from matplotlib.collections import LineCollection, PolyCollection  # noqa: E402
 from matplotlib.patches import Circle  # noqa: E402
 
+from .boundaries import VK  # noqa: E402
 from .dump import Dump, parse_dump  # noqa: E402
 from .run import Run, RunDirectoryError  # noqa: E402
 
@@ -61,7 +62,7 @@ def frame_of(dump: Dump, t: float) -> Frame:
     """The outlines, film segments and side counts of one dump."""
     v, e = dump.vertices, dump.edges
     xy = {int(i): (float(x), float(y)) for i, x, y in zip(v.index, v["x"], v["y"], strict=True)}
-    corner = {int(i) for i, k in zip(v.index, v["vkind"], strict=True) if k != 0}
+    corner = {int(i) for i, k in zip(v.index, v["vkind"], strict=True) if k != VK.interior}
     ends = {int(i): (int(a), int(b)) for i, a, b in zip(e.index, e["v1"], e["v2"], strict=True)}
     film = {int(i): int(f) for i, f in zip(e.index, e["film"].fillna(0), strict=True)}
     outlines, sides = {}, {}

@@ -1,6 +1,6 @@
 """Mesh primitives shared by the scene builders: vertices, edges, facets and bodies.
 
-Conventions: channel walls at y=0 (constraint 1) and y=H (constraint 2); flow in +x. The
+Conventions: channel walls at y=0 and y=H (boundaries.BOTTOM, TOP); flow in +x. The
 driving bubble is closed upstream by a fixed vertical edge.
 
 A mesh is built from *curves*: films (tension 1), Plateau-border interfaces (tension
@@ -18,6 +18,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .boundaries import BOTTOM as BOTTOM_WALL
+from .boundaries import TOP as TOP_WALL
+from .boundaries import VK
 from .topology import Film
 
 #: Area of the static dry lens divided by h^2 (two 60-degree circular arcs on the wall).
@@ -26,12 +29,13 @@ LENS_AREA_COEFF = 4.0 * math.pi / 9.0 - 1.0 / math.sqrt(3.0)
 BULK_BORDER_COEFF = math.sqrt(3.0) - math.pi / 2.0
 WALL_BORDER_COEFF = 0.5 * (4.0 - math.pi)
 
-# Vertex kinds (``vkind`` in the datafile). New vertices made by ``refine`` get 0, which is
-# right: they are always interior points of a curve.
-INTERIOR, JUNCTION, WALL_CONTACT, FIXED_CORNER, APEX = 0, 1, 2, 3, 4
+# Vertex kinds (``vkind`` in the datafile) and the walls' constraint ids, by their names in
+# the one definition (boundaries.py).
+INTERIOR, JUNCTION, WALL_CONTACT, FIXED_CORNER, APEX = (
+    VK.interior, VK.junction, VK.wall_contact, VK.fixed, VK.apex)
 
 NO_REGION = -1  # the far side of a wall
-BOTTOM, TOP = 1, 2  # constraint ids of the walls y=0 and y=H
+BOTTOM, TOP = BOTTOM_WALL.constraint, TOP_WALL.constraint  # the walls y=0 and y=H
 
 
 def static_height(area: float) -> float:

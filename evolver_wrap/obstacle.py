@@ -23,11 +23,13 @@ from typing import Any
 
 import pandas as pd
 
-from .builders.obstacle import OBSTACLE  # the obstacle's constraint
+from .boundaries import BOTTOM as _BOTTOM
+from .boundaries import OBSTACLE as _OBSTACLE
+from .boundaries import TOP as _TOP
 from .dump import Dump
 from .scene import Scene
 
-BOTTOM, TOP = 1, 2
+BOTTOM, TOP, OBSTACLE = _BOTTOM.constraint, _TOP.constraint, _OBSTACLE.constraint
 
 
 def drag_fields(ts: pd.DataFrame, scene: Scene) -> dict[str, Any]:

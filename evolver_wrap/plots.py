@@ -13,6 +13,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
+from .boundaries import VK  # noqa: E402
 from .dump import Dump, film_polylines, parse_dump  # noqa: E402
 from .run import Run  # noqa: E402
 
@@ -31,8 +32,9 @@ def draw_films(ax: plt.Axes, dump: Dump, *, color: str = "k", label: str | None 
 def junction_x(dump: Dump) -> float:
     """Mean x of the junctions (the lens's: its junction), else of every corner."""
     v = dump.vertices
-    at = v.loc[v["vkind"] == 1, "x"]
-    return float(at.mean() if len(at) else v.loc[v["vkind"].isin([2, 4]), "x"].mean())
+    at = v.loc[v["vkind"] == VK.junction, "x"]
+    return float(at.mean() if len(at) else
+                 v.loc[v["vkind"].isin([VK.wall_contact, VK.apex]), "x"].mean())
 
 
 def plot_shapes(run: Run, path: Path | None = None, times: Sequence[float] | None = None,

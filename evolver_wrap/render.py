@@ -16,8 +16,9 @@ from pathlib import Path
 
 import jinja2
 
+from .boundaries import VK, Constraints
 from .builders import build
-from .geometry import APEX, JUNCTION, Mesh
+from .geometry import Mesh
 from .scene import Scene, border_segment_scale
 from .topology import Topology
 from .version import __version__
@@ -161,7 +162,10 @@ def render(scene: Scene) -> Rendered:
         "wet": scene.wet,
         "plateau_borders": scene.plateau_borders,
         "corner_condition": " or ".join(
-            f"vkind == {k}" for k in ([JUNCTION, APEX] if scene.wet else [JUNCTION])),
+            f"vkind == {k}" for k in ([VK.junction, VK.apex] if scene.wet else [VK.junction])),
+        "vk": VK,  # vertex kinds and constraint ids by name (boundaries.py)
+        "con": Constraints(topo.boundaries),
+        "boundaries": topo.boundaries,
         "report_columns": report_columns(topo),
         "drive_region": topo.driving.id,
         "lens": topo.lens,

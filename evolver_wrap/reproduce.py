@@ -22,6 +22,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import pandas as pd  # noqa: E402
 
+from .boundaries import VK  # noqa: E402
 from .dump import film_polylines  # noqa: E402
 from .files import write_table  # noqa: E402
 from .run import Run  # noqa: E402
@@ -120,7 +121,7 @@ def fig3(out: Path, quick: bool = False, workers: int | None = None) -> list[Pat
             t, p = dumps[0] if which == "initial" else dumps[-1]
             d = r.geometry(t)
             v = d.vertices
-            x_ref = float(v.loc[v["vkind"] == 1, "x"].mean())
+            x_ref = float(v.loc[v["vkind"] == VK.junction, "x"].mean())
             for film, pts in film_polylines(d).items():
                 ax.plot(pts[:, 0] - x_ref, pts[:, 1], color=color, lw=1.1,
                         label=name if film == 1 else None)

@@ -37,6 +37,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
+from .boundaries import VK, Boundary, boundary_from_dict, channel_boundaries
 from .files import atomic_write_json
 
 #: Region 0: the downstream gas, at pressure 0 (not an Evolver body).
@@ -48,7 +49,8 @@ REGION_KINDS = ("bubble", "driving", "border", "gas")
 FILM_KINDS = ("film", "interface")
 CORNER_KINDS = ("junction", "border_corner", "apex", "wall_contact", "fixed")
 #: vkind of each corner kind in the datafile (0 is an interior film point).
-VKIND = {"junction": 1, "border_corner": 1, "wall_contact": 2, "fixed": 3, "apex": 4}
+VKIND = {"junction": VK.junction, "border_corner": VK.junction, "wall_contact": VK.wall_contact,
+         "fixed": VK.fixed, "apex": VK.apex}
 CORNER_RULES = {
     "junction": "weighted Fermat point of its three neighbours (tensions 1, 1, 1: 120 deg)",
     "border_corner": "weighted Fermat point (tensions 1, gamma_PB, gamma_PB: 2 theta "
@@ -138,6 +140,9 @@ class Topology:
     corners: list[Corner] = field(default_factory=list)
     observables: list[Observable] = field(default_factory=list)
     lens: LensTest | None = None
+    #: the constraints of the datafile and what each is to the foam (boundaries.py): the
+    #: channel's walls, with the obstacle's circle when there is one
+    boundaries: list[Boundary] = field(default_factory=lambda: channel_boundaries(False))
 
     # ------------------------------------------------------------------ lookups
     def region(self, name: str) -> Region:
@@ -220,6 +225,7 @@ class Topology:
                         for c in self.corners],
             "observables": [asdict(o) for o in self.observables],
             "lens": asdict(self.lens) if self.lens else None,
+            "boundaries": [b.to_dict() for b in self.boundaries],
         }
 
     @classmethod
@@ -229,7 +235,9 @@ class Topology:
         return cls(kind=d["kind"], regions=[Region(**r) for r in d["regions"]],
                    films=[Film(**f) for f in d["films"]], corners=corners,
                    observables=[Observable(**o) for o in d["observables"]],
-                   lens=LensTest(**d["lens"]) if d.get("lens") else None)
+                   lens=LensTest(**d["lens"]) if d.get("lens") else None,
+                   boundaries=[boundary_from_dict(b) for b in d["boundaries"]]
+                   if "boundaries" in d else _boundaries_of_old(d))
 
     def write(self, path: Path) -> None:
         atomic_write_json(path, self.to_dict())
@@ -237,3 +245,10 @@ class Topology:
     @classmethod
     def read(cls, path: Path) -> Topology:
         return cls.from_dict(json.loads(Path(path).read_text()))
+
+
+def _boundaries_of_old(d: dict[str, Any]) -> list[Boundary]:
+    """A topology.json written before boundaries were listed: the channel's, with the
+    obstacle's when a wall contact sits on its circle."""
+    obstacle = channel_boundaries(True)[-2].constraint
+    return channel_boundaries(any(c.get("wall") == obstacle for c in d["corners"]))

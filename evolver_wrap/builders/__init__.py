@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
+from ..boundaries import channel_boundaries
 from ..geometry import Mesh
 from ..topology import Topology
 
@@ -25,7 +26,9 @@ def build(scene: Scene) -> tuple[Topology, Mesh]:
 
     builders = {"lens": lens.build, "bamboo": bamboo.build, "staircase": staircase.build,
                 "polygons": polygons.build, "random": random_foam.build}
-    return builders[scene.kind](scene)
+    topo, mesh = builders[scene.kind](scene)
+    topo.boundaries = channel_boundaries(scene.obstacle is not None)
+    return topo, mesh
 
 
 __all__ = ["build"]

@@ -36,12 +36,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..boundaries import OBSTACLE as OBSTACLE_BOUNDARY
+from ..boundaries import OUTSIDE_OBSTACLE
 from ..geometry import Mesh
 from ..topology import Observable
 
 #: Constraint ids of the obstacle's circle (contacts) and of its one-sided outside (films).
-OBSTACLE = 5
-OBSTACLE_OUTSIDE = 6
+OBSTACLE = OBSTACLE_BOUNDARY.constraint
+OBSTACLE_OUTSIDE = OUTSIDE_OBSTACLE.constraint
 #: A point closer than this (times H) to the circle is on it.
 ON_CIRCLE = 1e-7
 
