@@ -3,8 +3,9 @@
 The scene's builder (:mod:`evolver_wrap.builders`) makes the topology and the initial
 mesh; the templates read the films, regions, observables and stop tests from the topology
 only. The command script is composed of one block per physical effect
-(``fe_scripts/blocks``); :func:`effect_blocks` decides which ones a scene needs, so a
-static scene renders no viscous stepping at all and a dry one no Plateau-border code.
+(``fe_scripts/blocks``); the effect registry (:mod:`evolver_wrap.effects`) decides which
+ones a scene needs and which procedures the stepper calls at each hook, so a static scene
+renders no viscous stepping at all and a dry one no Plateau-border code.
 """
 
 from __future__ import annotations
@@ -18,7 +19,9 @@ import jinja2
 
 from .boundaries import VK, Constraints
 from .builders import build
+from .effects import rearranges, select
 from .geometry import Mesh
+from .kinds import kinds_that
 from .scene import Scene, border_segment_scale
 from .topology import Topology
 from .version import __version__
@@ -49,12 +52,6 @@ DYNAMIC_VERTEX_REALS = ["fx", "fy", "cx", "cy", "lsum", "nx", "ny", "ww", "kn", 
 IMPLICIT_VERTEX_REALS = ["iu", "iz", "itau"]
 #: Points per film the implicit solve can hold (its work arrays).
 IMPLICIT_MAX_POINTS = 20000
-
-#: Static blocks always present; dynamic blocks in the order they are defined.
-STATIC_BLOCKS = ["globals", "report", "dump", "regrid", "minimise"]
-DYNAMIC_BLOCKS = ["curvature", "pressure", "sweep", "motion", "junction", "wall", "drive",
-                  "steady", "guard", "stepper"]
-
 
 #: Scenes of at most this many regions solve their pressures by dense Gaussian elimination
 #: (pressure.cmd: cheaper for a handful of regions, and the lens's numbers stay today's);
@@ -90,38 +87,13 @@ def environment() -> jinja2.Environment:
 
 
 def effect_blocks(scene: Scene) -> list[str]:
-    """The script blocks a scene calls for (a static scene gets no stepping blocks; a dry
-    one no Plateau-border blocks)."""
-    static = list(STATIC_BLOCKS)
-    if scene.obstacle is not None:  # its force is reported: before the report block
-        static.insert(static.index("report"), "obstacle")
-    if not scene.dynamic:
-        return static
-    blocks = list(DYNAMIC_BLOCKS)
-    if scene.kind == "lens":
-        blocks.insert(blocks.index("steady") + 1, "detach")
-    if scene.numerics.corner_rule == "extrapolated":
-        blocks.insert(blocks.index("junction"), "end_tangent")
-    if scene.numerics.method == "implicit":
-        blocks.insert(blocks.index("pressure"), "implicit")
-    if rearranges(scene):
-        blocks.insert(blocks.index("stepper"), "wall_t1")
-        blocks.insert(blocks.index("stepper"), "t1")
-    return static + blocks
+    """The script blocks a scene calls for, in script order (the effect registry's choice,
+    :func:`evolver_wrap.effects.select`)."""
+    return select(scene, build(scene)[0]).blocks
 
 
 #: Foam kinds whose films can shrink away between two junctions (T1s rendered).
-T1_KINDS = ("random", "polygons", "staircase")
-
-
-def rearranges(scene: Scene) -> bool:
-    """A driven dry foam of a kind that can rearrange (not bamboo; a lens only with
-    ``numerics.on_detach = "continue"``, whose spanning film leaves it by a wall T1): the
-    scene's script gets the T1 blocks (interior and at a boundary)."""
-    if not scene.dynamic or scene.wet:
-        return False
-    return scene.kind in T1_KINDS or (scene.kind == "lens"
-                                      and scene.numerics.on_detach == "continue")
+T1_KINDS = kinds_that("rearranges")
 
 
 def build_mesh(scene: Scene) -> Mesh:
@@ -146,6 +118,7 @@ def render(scene: Scene) -> Rendered:
     """Render the datafile and command script of a scene."""
     env = environment()
     topo, mesh = build(scene)
+    effects = select(scene, topo)
     n = scene.numerics
     implicit = scene.dynamic and n.method == "implicit"
     ctx = {
@@ -173,7 +146,9 @@ def render(scene: Scene) -> Rendered:
         "drive": scene.drive,
         "numerics": n,
         "steady_rule": scene.steady_rule,  # numerics.steady_rule resolved for the kind
-        "blocks": effect_blocks(scene),
+        "blocks": effects.blocks,
+        "hooks": effects.hooks,  # hook point -> the procedures the stepper calls there
+        "effect_globals": effects.globals,
         "binary_hint": f"evolver-nox-{n.precision}",
         "vertex_work_reals": (DYNAMIC_VERTEX_REALS + (IMPLICIT_VERTEX_REALS if implicit else [])
                               if scene.dynamic else []),

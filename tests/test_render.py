@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from evolver_wrap.render import DYNAMIC_BLOCKS, effect_blocks, render
+from evolver_wrap.effects import EFFECTS, stepped
+from evolver_wrap.render import effect_blocks, render
 from evolver_wrap.scene import DEFAULT_SCENE, Scene
 
 STEPPING_MARKERS = ["procedure step()", "solve_pressures", "move_films", "place_junctions",
@@ -15,15 +16,15 @@ def test_static_scene_renders_no_viscous_stepping():
         assert marker not in r.script, marker
     assert "vfilm" not in r.datafile  # no stepping work attributes either
     assert "minimise()" in r.script
-    assert effect_blocks(Scene(drive=None)) == ["globals", "report", "dump", "regrid",
-                                                "minimise"]
+    assert effect_blocks(Scene(drive=None)) == ["globals", "lens_shape", "report", "dump",
+                                                "regrid", "minimise"]
 
 
 def test_dynamic_scene_renders_every_stepping_block():
     r = render(DEFAULT_SCENE)
     for marker in STEPPING_MARKERS:
         assert marker in r.script, marker
-    for block in DYNAMIC_BLOCKS:
+    for block in (e.name for e in EFFECTS if e.needed is stepped):
         assert f"//   - {block}" in r.script
 
 
