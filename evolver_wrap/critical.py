@@ -211,22 +211,25 @@ DETACHMENT = BranchEnd("detachment")
 
 
 def branch_end(scene: Scene) -> BranchEnd:
-    """The event that ends the scene's steady branch (a SceneError if it has none)."""
-    from .render import T1_KINDS, rearranges
+    """The event that ends the scene's steady branch (a SceneError if it has none): the
+    kind's detachment test (kinds.py), else its first T1."""
+    from .effects import rearranges
+    from .kinds import abilities, kinds_that
 
-    if scene.kind == "lens":
+    if abilities(scene.kind).detaches:
         if scene.numerics.on_detach != "stop":
-            raise SceneError("critical search: numerics.on_detach must be 'stop' (a lens "
+            raise SceneError("critical search: numerics.on_detach must be 'stop' (a foam "
                              "that goes on past its detachment never ends as 'detached')")
         return DETACHMENT
     if rearranges(scene):
         return BranchEnd("t1")
-    why = ("a wet foam renders no T1 code" if scene.wet and scene.kind in T1_KINDS
-           else "it has no junctions, so no T1" if scene.kind == "bamboo"
+    t1_kinds = kinds_that("rearranges")
+    why = ("a wet foam renders no T1 code" if scene.wet and scene.kind in t1_kinds
+           else "it has no junctions, so no T1" if abilities(scene.kind).rearranges == "never"
            else "it cannot rearrange")
     raise SceneError(f"critical search: foam.kind = {scene.kind!r} has no event that ends "
                      f"its steady branch ({why}); a lens ends at its detachment, a driven dry "
-                     f"{'/'.join(T1_KINDS)} foam at its first T1")
+                     f"{'/'.join(t1_kinds)} foam at its first T1")
 
 
 class _Search:

@@ -19,7 +19,7 @@ import jinja2
 
 from .boundaries import VK, Constraints
 from .builders import build
-from .effects import rearranges, select
+from .effects import select
 from .geometry import Mesh
 from .kinds import kinds_that
 from .scene import Scene, border_segment_scale

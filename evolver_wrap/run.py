@@ -37,6 +37,7 @@ import pandas as pd
 
 from .analysis import summarise
 from .dump import Dump, DumpParseError, parse_dump
+from .effects import rearranges
 from .evolver import (
     NO_ROOM,
     EvolverError,
@@ -65,7 +66,6 @@ from .render import (
     SCRIPT,
     TOPOLOGY_FILE,
     WARM_DATAFILE,
-    rearranges,
     render,
     render_resume,
     render_warm_start,

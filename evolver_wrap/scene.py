@@ -43,6 +43,7 @@ from pathlib import Path
 from typing import Any
 
 from .geometry import LENS_AREA_COEFF, border_radius, static_height
+from .kinds import abilities, kinds_that
 
 
 class SceneError(ValueError):
@@ -214,7 +215,7 @@ def _polygons(value: Any) -> tuple[tuple[tuple[float, float], ...], ...]:
 
 
 #: Kinds that can hold an obstacle, and the least gap between it and a wall (units of H).
-OBSTACLE_KINDS = ("random", "polygons")
+OBSTACLE_KINDS = kinds_that("obstacle")
 OBSTACLE_WALL_GAP = 0.05
 
 
@@ -364,7 +365,7 @@ class Scene:
         """numerics.steady_rule resolved: "auto" is "extrapolated" for a lens, else "window"."""
         rule = self.numerics.steady_rule
         if rule == "auto":
-            return "extrapolated" if self.kind == "lens" else "window"
+            return abilities(self.kind).steady_rule
         return rule
 
     @property
