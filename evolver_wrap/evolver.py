@@ -141,7 +141,7 @@ def command_line(binary: Path, script: str, datafile: str) -> list[str]:
 #: before the first step (tens of seconds for a wet foam) is covered by timeout_s alone.
 #: Environment variables EVOLVER_WRAP_STALL_FACTOR / EVOLVER_WRAP_STALL_MIN_S override the
 #: defaults (e.g. on a cluster with slow nodes).
-PROGRESS_PREFIX = "TS "
+PROGRESS_PREFIX = "TS "  # the time-series line (protocol.py)
 STALL_FACTOR = 50.0
 STALL_MIN_S = 60.0
 STALL_WARMUP = 5

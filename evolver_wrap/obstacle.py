@@ -23,6 +23,7 @@ from typing import Any
 
 import pandas as pd
 
+from . import protocol
 from .boundaries import BOTTOM as _BOTTOM
 from .boundaries import OBSTACLE as _OBSTACLE
 from .boundaries import TOP as _TOP
@@ -128,7 +129,7 @@ foreach body bb do set bb target bb.volume;
 conj_grad on;
 for (rnd := 1; rnd <= {rounds}; rnd += 1) {{ g {steps}; regrid() }};
 static_pressures();
-printf "QS %.15g %.15g %.15g\\n", obstacle_force_x(), obstacle_force_y(), pres[1];
+{qs_line};
 dump "qs.dmp";
 quit
 """
@@ -143,11 +144,13 @@ def minimised_force(dump: Path, work: Path, timeout_s: float = 600.0, rounds: in
 
     work.mkdir(parents=True, exist_ok=True)
     shutil.copyfile(dump, work / "start.dmp")
-    (work / "qs.cmd").write_text(QUASI_STATIC_CMD.format(rounds=rounds, steps=steps))
+    qs_line = protocol.emit("QS", "obstacle_force_x()", "obstacle_force_y()", "pres[1]")
+    (work / "qs.cmd").write_text(QUASI_STATIC_CMD.format(rounds=rounds, steps=steps,
+                                                         qs_line=qs_line))
     lines: list[str] = []
     res = launch(find_binary("d"), "start.dmp", "qs.cmd", work, work / "qs.log", timeout_s,
-                 on_line=lambda s: lines.append(s) if s.startswith("QS ") else None)
-    if not lines:
+                 on_line=lines.append)
+    found = protocol.parse_lines(lines, "QS")
+    if not found:
         raise RuntimeError(f"no force from the minimisation of {dump} (log {work / 'qs.log'})")
-    fx, fy, pd_ = (float(v) for v in lines[-1].split()[1:4])
-    return {"force_x": fx, "force_y": fy, "drive_pressure": pd_, "cpu_s": res.cpu_s}
+    return {**found[-1].values, "cpu_s": res.cpu_s}

@@ -17,11 +17,13 @@ from pathlib import Path
 
 import jinja2
 
+from . import protocol
 from .boundaries import VK, Constraints
 from .builders import build
 from .effects import select
 from .geometry import Mesh
 from .kinds import kinds_that
+from .rundir import DATAFILE, SCRIPT, TOPOLOGY_FILE, WARM_DATAFILE
 from .scene import Scene, border_segment_scale
 from .topology import Topology
 from .version import __version__
@@ -39,10 +41,7 @@ def template_dirs() -> list[Path]:
 
 TEMPLATE_DIRS = template_dirs()
 
-DATAFILE = "lens.fe"
-SCRIPT = "run.cmd"
-RESUME_SCRIPT = "resume.cmd"
-WARM_DATAFILE = "start.dmp"
+DATAFILE_TEMPLATE = "foam.fe.j2"
 
 #: Per-vertex work attributes of the dynamics (reals), declared in the datafile.
 DYNAMIC_VERTEX_REALS = ["fx", "fy", "cx", "cy", "lsum", "nx", "ny", "ww", "kn", "ddx", "ddy",
@@ -57,8 +56,6 @@ IMPLICIT_MAX_POINTS = 20000
 #: (pressure.cmd: cheaper for a handful of regions, and the lens's numbers stay today's);
 #: larger ones by the sparse (envelope) Cholesky factorisation, linear in the foam's length.
 DENSE_PRESSURE_MAX = 8
-
-TOPOLOGY_FILE = "topology.json"
 
 
 @dataclass(frozen=True)
@@ -78,12 +75,14 @@ class Rendered:
 
 
 def environment() -> jinja2.Environment:
-    return jinja2.Environment(
+    env = jinja2.Environment(
         loader=jinja2.FileSystemLoader([str(d) for d in TEMPLATE_DIRS]),
         undefined=jinja2.StrictUndefined,
         keep_trailing_newline=True,
         trim_blocks=False,
     )
+    env.globals.update(protocol.jinja_globals())  # the output lines (protocol.py)
+    return env
 
 
 def effect_blocks(scene: Scene) -> list[str]:
@@ -123,6 +122,7 @@ def render(scene: Scene) -> Rendered:
     implicit = scene.dynamic and n.method == "implicit"
     ctx = {
         "title": f"evolver_wrap scene {scene.hash()}",
+        "datafile": DATAFILE,
         "version": __version__,
         "mesh": mesh,
         "width": scene.channel.width,
@@ -160,7 +160,7 @@ def render(scene: Scene) -> Rendered:
         "obstacle": scene.obstacle,
     }
     return Rendered(
-        datafile=env.get_template("lens.fe.j2").render(**ctx),
+        datafile=env.get_template(DATAFILE_TEMPLATE).render(**ctx),
         script=env.get_template("run.cmd.j2").render(**ctx),
         topology=topo,
     )

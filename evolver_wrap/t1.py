@@ -25,12 +25,15 @@ import io
 from pathlib import Path
 from typing import Any
 
+from . import protocol
+from .boundaries import BOTTOM, OBSTACLE, TOP
 from .files import atomic_write_text
 from .topology import Topology
 
 T1_FILE = "t1.csv"
-#: Names of the boundary constraints (lens.fe.j2: 1 is y = 0, 2 is y = H; 5 the obstacle).
-BOUNDARY_NAMES = {1: "wall_bottom", 2: "wall_top", 5: "obstacle"}
+#: Names of the boundary constraints in t1.csv (boundaries.py: y = 0, y = H, the obstacle).
+BOUNDARY_NAMES = {BOTTOM.constraint: "wall_bottom", TOP.constraint: "wall_top",
+                  OBSTACLE.constraint: "obstacle"}
 T1_COLUMNS = ["t", "kind", "x", "y", "film", "left_before", "right_before", "left_after",
               "right_after", "regions_before", "regions_after", "t_vanish"]
 
@@ -45,19 +48,15 @@ def parse_t1_lines(lines: list[str], topo: Topology | None) -> tuple[list[dict[s
         return names.get(rid, f"region_{rid}")
 
     rows, refused = [], 0
-    for line in lines:
-        if line.startswith("T1REFUSED "):
+    for rec in protocol.parse_lines(lines, "T1REFUSED", "T1"):
+        if rec.tag == "T1REFUSED":
             refused += 1
             continue
-        if not line.startswith("T1 "):
-            continue
-        w = line.split()
-        if len(w) not in (10, 11):
-            continue  # a truncated last line of a killed run
-        lb, rb, la, ra = (int(x) for x in w[6:10])
-        t_vanish = float(w[10]) if len(w) == 11 else -1.0
-        rows.append({"t": float(w[1]), "kind": w[2], "x": float(w[3]), "y": float(w[4]),
-                     "film": int(w[5]), "left_before": name(lb), "right_before": name(rb),
+        lb, rb, la, ra = (rec[k] for k in ("left_before", "right_before", "left_after",
+                                           "right_after"))
+        t_vanish = rec["t_vanish"]
+        rows.append({"t": rec["t"], "kind": rec["kind"], "x": rec["x"], "y": rec["y"],
+                     "film": rec["film"], "left_before": name(lb), "right_before": name(rb),
                      "left_after": name(la), "right_after": name(ra),
                      "regions_before": f"{name(lb)}|{name(rb)}",
                      "regions_after": f"{name(la)}|{name(ra)}",

@@ -80,7 +80,7 @@ def test_segments_stay_in_range(steady_run):
 
 def test_run_directory_is_complete(steady_run):
     p = steady_run.path
-    for name in ("scene.toml", "lens.fe", "run.cmd", "evolver.log", "timeseries.csv",
+    for name in ("scene.toml", "foam.fe", "run.cmd", "evolver.log", "timeseries.csv",
                  "summary.json", "manifest.json"):
         assert (p / name).exists(), name
     m = steady_run.manifest
