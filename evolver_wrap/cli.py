@@ -8,6 +8,7 @@ from pathlib import Path
 
 from .cli_common import load_scene, print_json
 from .evolver import EvolverError
+from .model import Model
 from .ownership import Interrupted, RunDirectoryError, interrupting_signals
 from .run import Run
 from .scene import PRESETS, SceneError
@@ -20,6 +21,8 @@ def cmd_run(args: argparse.Namespace) -> int:
 
     preset = [f"numerics.preset={args.preset}"] if args.preset else []
     scene = load_scene(args.scene, preset + args.set)
+    if isinstance(scene, Model):
+        return _run_model(args, scene)
     out = Path(args.out) if args.out else Path("runs") / f"lens-{scene.hash()}"
     r = run(scene, out, overwrite=args.force, progress=None if not args.quiet else False,
             command=sys.argv, warm_start=args.warm_start)
@@ -32,6 +35,19 @@ def cmd_run(args: argparse.Namespace) -> int:
     print_json({k: s.get(k) for k in keys})
     _say(args, f"run directory: {out}")
     return 0 if s.get("status") != "failed" else 1
+
+
+def _run_model(args: argparse.Namespace, model: Model) -> int:
+    """``evolver-wrap run MODEL.toml``: a user's model (docs/models.md); prints the summary."""
+    from .model_run import run_model
+
+    if args.preset or args.warm_start:
+        raise SceneError("--preset and --warm-start apply to scenes, not to a model")
+    out = Path(args.out) if args.out else Path("runs") / f"model-{model.hash()}"
+    r = run_model(model, out, overwrite=args.force, command=sys.argv)
+    print_json(r.summary)
+    _say(args, f"run directory: {out}")
+    return 0
 
 
 def cmd_plot(args: argparse.Namespace) -> int:
@@ -56,8 +72,14 @@ def cmd_animate(args: argparse.Namespace) -> int:
 
 
 def cmd_resume(args: argparse.Namespace) -> int:
+    from .model_run import is_model_run
     from .run import resume
 
+    if is_model_run(args.run_dir):  # a model's run: from its last step dump
+        if args.t_max is not None:
+            raise SceneError("--t-max applies to scenes; a model's run ends with its steps")
+        print_json(resume(args.run_dir, command=sys.argv).summary)
+        return 0
     r = resume(args.run_dir, t_max=args.t_max, command=sys.argv)
     print_json({k: r.summary.get(k) for k in ("status", "height", "phi", "drive_pressure",
                                               "t_end", "steps")})

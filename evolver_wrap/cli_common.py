@@ -7,12 +7,18 @@ from __future__ import annotations
 from typing import Any
 
 from .files import json_text
+from .model import Model, is_model_toml
 from .scene import DEFAULT_SCENE, Scene, parse_override
 
 
-def load_scene(path: str | None, overrides: list[str]) -> Scene:
+def load_scene(path: str | None, overrides: list[str]) -> Scene | Model:
     """The scene in ``path`` (the default scene if None) with ``SECTION.KEY=VALUE``
-    overrides applied."""
+    overrides applied; a TOML with a ``[model]`` table is a :class:`~evolver_wrap.model.
+    Model` (overrides ``model.parameters.NAME=VALUE``)."""
+    if path and is_model_toml(path):
+        model = Model.from_toml(path)
+        return model.with_overrides(dict(parse_override(o) for o in overrides)) \
+            if overrides else model
     scene = Scene.from_toml(path) if path else DEFAULT_SCENE
     if overrides:
         scene = scene.with_overrides(dict(parse_override(o) for o in overrides))

@@ -16,10 +16,11 @@ from contextlib import ExitStack
 from pathlib import Path
 
 from .cli_common import load_scene, print_json
-from .scene import Scene
+from .model import Model
+from .scene import Scene, SceneError
 
 
-def _load_scene(args: argparse.Namespace) -> Scene:
+def _load_scene(args: argparse.Namespace) -> Scene | Model:
     return load_scene(args.scene, args.set)
 
 
@@ -38,7 +39,9 @@ def cmd_sweep(args: argparse.Namespace) -> int:
             from .slurm import execution_record, keep_jobs, make_cluster
             from .sweep import cached, grid_points
 
-            timeouts = [scene.numerics.timeout_s, *grid.get("numerics.timeout_s", [])]
+            timeouts = ([scene.timeout_s, *grid.get("model.timeout_s", [])]
+                        if isinstance(scene, Model) else
+                        [scene.numerics.timeout_s, *grid.get("numerics.timeout_s", [])])
             slurm.check_scene_timeout(max(timeouts))
             todo = sum(cached(p) is None for _, p in grid_points(scene, grid, out))
             jobs = slurm.jobs_for(todo) if todo else 0
@@ -65,6 +68,8 @@ def cmd_critical(args: argparse.Namespace) -> int:
     from .critical import CriticalSearchError, critical_velocity_search
 
     scene = _load_scene(args)
+    if isinstance(scene, Model):
+        raise SceneError("critical searches a scene's driving velocity; a model has none")
     out = Path(args.out) if args.out else Path("runs") / f"critical-{scene.hash()[:8]}"
     try:
         res = critical_velocity_search(scene, tol=args.tol, out=out, v_lo=args.v_lo,

@@ -44,6 +44,7 @@ import pandas as pd
 
 from .evolver import STOP_CHECK
 from .files import atomic_write_json, atomic_write_text
+from .model import Model
 from .ownership import (
     RunDirectoryBusy,
     RunDirectoryError,
@@ -54,7 +55,7 @@ from .render import template_digest
 from .run import Run, run
 from .scene import Scene, SceneError, parse_override
 
-FINISHED = {"static", "steady", "detached", "t_max"}
+FINISHED = {"static", "steady", "detached", "t_max", "done"}  # done: a model's run
 RESULTS_CSV = "results.csv"
 RESULTS_PARQUET = "results.parquet"
 SWEEP_FILE = "sweep.json"
@@ -64,9 +65,9 @@ OnLocked = Literal["skip", "wait"]
 
 @dataclass(frozen=True)
 class Point:
-    """One scene and the run directory it goes to."""
+    """One scene (or model, :mod:`evolver_wrap.model`) and the run directory it goes to."""
 
-    scene: Scene
+    scene: Scene | Model
     out: Path
     on_locked: OnLocked = "skip"
     #: a finished run to start from instead of the static lens (run(warm_start=...)); a
@@ -88,7 +89,7 @@ def parse_grid(text: str) -> tuple[str, list[Any]]:
         raise SceneError(f"--grid {text!r}: expected SECTION.KEY=START:STOP:STEP or "
                          "SECTION.KEY=V1,V2,...")
     key, spec = (s.strip() for s in text.split("=", 1))
-    if key.count(".") != 1:
+    if key.count(".") != 1 and not key.startswith("model."):  # model.parameters.NAME
         raise SceneError(f"--grid {text!r}: expected SECTION.KEY before '='")
     if not spec:
         raise SceneError(f"--grid {text!r}: no values after '='")
@@ -133,13 +134,14 @@ def _format_value(value: Any) -> str:
     return re.sub(r"[^A-Za-z0-9._+-]", "_", text)
 
 
-def point_name(params: Mapping[str, Any], scene: Scene) -> str:
+def point_name(params: Mapping[str, Any], scene: Scene | Model) -> str:
     """Run-directory name of a point: ``key=value,...-<first 8 hex of the scene hash>``."""
-    key = ",".join(f"{k}={_format_value(v)}" for k, v in params.items())
+    key = ",".join(f"{k.removeprefix('model.parameters.')}={_format_value(v)}"
+                   for k, v in params.items())
     return f"{key}-{scene.hash()[:8]}" if key else scene.hash()
 
 
-def grid_points(base: Scene, grid: Mapping[str, Sequence[Any]], out: str | Path,
+def grid_points(base: Scene | Model, grid: Mapping[str, Sequence[Any]], out: str | Path,
                 on_locked: OnLocked = "skip") -> list[tuple[dict[str, Any], Point]]:
     """Every point of the Cartesian product of ``grid`` (first key slowest), as
     ``(params, Point)``. All scenes are built and validated before anything runs."""
@@ -161,10 +163,19 @@ def cached(point: Point) -> dict[str, Any] | None:
     """The summary of a finished run of exactly this scene in ``point.out``, else None."""
     r = Run(point.out)
     m = r.manifest
-    if (m.get("scene_hash") == point.scene.hash() and m.get("template_digest") == template_digest()
+    if (m.get("scene_hash") == point.scene.hash() and m.get("template_digest") == _digest(point)
             and r.status in FINISHED and (r.path / "summary.json").exists()):
         return r.summary
     return None
+
+
+def _digest(point: Point) -> str:
+    """The template digest a cached run of this point must carry."""
+    if isinstance(point.scene, Model):
+        from .model_render import model_digest
+
+        return model_digest(point.scene)
+    return template_digest()
 
 
 def lock_path(out: Path) -> Path:
@@ -265,6 +276,10 @@ def _dask_cancelled_check():
 
 
 def _run_warm_or_cold(point: Point) -> dict[str, Any]:
+    if isinstance(point.scene, Model):
+        from .model_run import run_model
+
+        return run_model(point.scene, point.out, overwrite=True, progress=False).summary
     if point.warm_from is not None:
         try:
             return run(point.scene, point.out, overwrite=True, progress=False,
@@ -521,7 +536,7 @@ def execution_record(workers: int | None, scheduler: str | None,
     return {"kind": "local", "workers": workers or os.cpu_count() or 1}
 
 
-def sweep(scene: Scene, grid: Mapping[str, Sequence[Any]], out: str | Path,
+def sweep(scene: Scene | Model, grid: Mapping[str, Sequence[Any]], out: str | Path,
           workers: int | None = None, scheduler: str | None = None, cluster: Any = None,
           *, progress: bool | None = None, on_locked: OnLocked = "skip",
           continuation: bool = False,
@@ -539,6 +554,8 @@ def sweep(scene: Scene, grid: Mapping[str, Sequence[Any]], out: str | Path,
     ``--slurm`` settings), else what :func:`execution_record` finds.
     """
     out = Path(out)
+    if continuation and isinstance(scene, Model):
+        raise SceneError("--continuation follows drive.velocity of a scene; a model has none")
     pairs = grid_points(scene, grid, out, on_locked)
     out.mkdir(parents=True, exist_ok=True)
     atomic_write_json(out / SWEEP_FILE, {
