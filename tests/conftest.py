@@ -147,3 +147,24 @@ def installed(tmp_path_factory) -> Path:
                               capture_output=True, text=True, timeout=300)
     assert inst.returncode == 0, inst.stderr[-2000:]
     return python
+
+
+@pytest.fixture(scope="session")
+def slurm_queue(tmp_path_factory):
+    """A one-node SLURM queue (private config, socket and ports), stopped by pid at the end;
+    one per session, shared by test_slurm and test_model."""
+    from slurm_queue import QueueUnavailable, start_queue
+
+    try:
+        queue = start_queue(tmp_path_factory.mktemp("slurm"))
+    except QueueUnavailable as exc:
+        pytest.skip(f"no one-node SLURM queue here: {exc}")
+    before = os.environ.get("SLURM_CONF")
+    os.environ["SLURM_CONF"] = str(queue.conf)  # for sbatch/squeue/scancel of dask-jobqueue
+    yield queue
+    queue.stop()
+    if before is None:
+        os.environ.pop("SLURM_CONF", None)
+    else:
+        os.environ["SLURM_CONF"] = before
+    assert not [n for n, p in queue.procs.items() if p.poll() is None]

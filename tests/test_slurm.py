@@ -19,7 +19,7 @@ from pathlib import Path
 
 import pandas as pd
 import pytest
-from slurm_queue import KILL_WAIT_S, QueueUnavailable, start_queue
+from slurm_queue import KILL_WAIT_S
 from test_sweep import BASE, CHEAP, VOLATILE
 
 from evolver_wrap.files import read_json
@@ -36,24 +36,6 @@ SOURCE = Path(__file__).resolve().parent.parent
 GRID = {"drive.velocity": [1.0, 2.0]}
 #: the point whose job is cancelled mid-run (~3 CPU s; it is caught as soon as Evolver runs)
 CANCELLED = BASE.with_overrides({"drive.velocity": 2.5})
-
-
-@pytest.fixture(scope="session")
-def slurm_queue(tmp_path_factory):
-    """A one-node SLURM queue (private config, socket and ports), stopped by pid at the end."""
-    try:
-        queue = start_queue(tmp_path_factory.mktemp("slurm"))
-    except QueueUnavailable as exc:
-        pytest.skip(f"no one-node SLURM queue here: {exc}")
-    before = os.environ.get("SLURM_CONF")
-    os.environ["SLURM_CONF"] = str(queue.conf)  # for sbatch/squeue/scancel of dask-jobqueue
-    yield queue
-    queue.stop()
-    if before is None:
-        os.environ.pop("SLURM_CONF", None)
-    else:
-        os.environ["SLURM_CONF"] = before
-    assert not [n for n, p in queue.procs.items() if p.poll() is None]
 
 
 @pytest.fixture(scope="module")
