@@ -18,6 +18,9 @@ Cache rules
   default; re-run the sweep later to collect it) or waits for the lock and then takes the
   other process's result from the cache (``on_locked="wait"``).
 
+A user's own model (:class:`~evolver_wrap.model.Model`, docs/models.md) sweeps the same way,
+over ``model.parameters.NAME`` axes; its points are cached on the model's hash and digest.
+
 A sweep directory holds one run directory per point, named by a readable key and the
 scene hash (``drive.velocity=1.5,lens.area=0.205-<hash8>``), the table ``results.csv``
 (and ``results.parquet`` when pyarrow is importable), and ``sweep.json`` (the grid).
