@@ -4,9 +4,10 @@ Conventions (dimensionless, as in Vitasari & Cox): channel walls at y=0 (the len
 wall) and y=H; flow in +x; film tension 1; drag coefficient 1.
 """
 
+from .api import run
 from .model import Model, ModelError
 from .model_run import ModelRun, resume_model, run_model
-from .run import Run, run
+from .run import Run
 from .scene import Channel, Drive, Lens, Numerics, Scene, SceneError
 from .version import __version__
 

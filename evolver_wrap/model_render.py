@@ -7,16 +7,18 @@ line whose NAME is a model parameter (case-insensitive) gets the model's value, 
 with 17 significant digits.
 
 The script ``run.cmd`` is the user's script (rendered by Jinja if ``.j2``) between a
-prologue and an epilogue the wrapper writes. The prologue defines, for the user's script:
+prologue and an epilogue the wrapper writes (docs/models.md):
 
 * ``report`` -- a command that prints one time-series row: ``TS <row> <value> ...``, one value
   per ``[model.report]`` expression in their order, where ``<row>`` counts the rows (1, 2,
-  ...). Call it (``report;``) wherever a row is wanted; a stepped model calls it after every
-  step by itself. Rows go to ``timeseries.csv`` with the columns ``step`` and the names.
+  ...). Rows go to ``timeseries.csv`` with the columns ``step`` and the names. Evolver parses
+  a command's body where it is defined: for an unstepped script that calls ``report`` it is
+  defined in the prologue (its expressions see only the datafile's names), else in the
+  epilogue (after the script's own globals).
 * ``ew_dump`` -- a command that writes ``dumps/step_t<row>.dmp`` (a complete Evolver state).
 
 A stepped model (``steps = N``) defines ``model_step := { ... }`` in its script; after the
-script the epilogue runs ``model_step; report;`` until N steps are done, dumping every
+script the epilogue runs ``model_step; report`` until N steps are done, dumping every
 ``dump_every`` steps. Every model ends with one ``REPORT`` line (every expression, at the end
 of the script), a final dump ``dumps/final_t<row>.dmp``, ``STATUS done`` and ``quit``; so a
 user's script must not ``quit`` itself.

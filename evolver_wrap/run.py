@@ -357,13 +357,8 @@ def run(scene: Scene, out: str | Path, *, overwrite: bool = False, progress: boo
     directory then keeps its log, time series and dumps, with status ``failed`` in both
     manifest.json and summary.json (a full disk: :class:`~evolver_wrap.evolver.
     OutputWriteError`, reason "disk full: ..."). ``progress=None`` shows a bar only on a
-    terminal. A :class:`~evolver_wrap.model.Model` in place of the scene runs through
-    :func:`evolver_wrap.model_run.run_model` (no warm start).
+    terminal.
     """
-    if not isinstance(scene, Scene):  # a user's own model (evolver_wrap.model)
-        from .model_run import run_model
-
-        return run_model(scene, out, overwrite=overwrite, progress=progress, command=command)
     scene.validate()
     out = Path(out)
     binary = find_binary(scene.numerics.precision)  # fail before touching anything
@@ -641,12 +636,7 @@ def resume(run_dir: str | Path, *, t_max: float | None = None, progress: bool | 
     """Continue a dynamic run from its last periodic dump (after a kill, a timeout, an
     interruption, a full disk, or with a larger ``t_max``). The dump carries the whole state
     of the Evolver script, so the result is that of an uninterrupted run. Time-series rows
-    after the dump are dropped and written again. A model's run directory resumes through
-    :func:`evolver_wrap.model_run.resume_model` (from its last step dump)."""
-    from .model_run import is_model_run, resume_model
-
-    if is_model_run(run_dir):
-        return resume_model(run_dir, command=command)
+    after the dump are dropped and written again."""
     r = Run(Path(run_dir))
     if not (r.path / MANIFEST_FILE).exists():
         raise RunDirectoryError(f"{r.path} is not a run directory (no manifest.json)")
