@@ -72,13 +72,13 @@ def cmd_animate(args: argparse.Namespace) -> int:
 
 
 def cmd_resume(args: argparse.Namespace) -> int:
-    from .model_run import is_model_run
+    from .model_run import is_model_run, resume_model
     from .run import resume
 
     if is_model_run(args.run_dir):  # a model's run: from its last step dump
         if args.t_max is not None:
             raise SceneError("--t-max applies to scenes; a model's run ends with its steps")
-        print_json(resume(args.run_dir, command=sys.argv).summary)
+        print_json(resume_model(args.run_dir, command=sys.argv).summary)
         return 0
     r = resume(args.run_dir, t_max=args.t_max, command=sys.argv)
     print_json({k: r.summary.get(k) for k in ("status", "height", "phi", "drive_pressure",

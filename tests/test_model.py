@@ -21,7 +21,7 @@ from evolver_wrap import Model, ModelError, run, run_model
 from evolver_wrap.evolver import EvolverStalled, EvolverTimeout
 from evolver_wrap.exact_surfaces import catenoid_area, catenoid_neck, sphere_area
 from evolver_wrap.model_render import render_datafile, render_script
-from evolver_wrap.model_run import ModelRun, resume_model
+from evolver_wrap.model_run import ModelRun
 from evolver_wrap.sweep import parse_grid, sweep
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples" / "models"
@@ -193,7 +193,10 @@ def test_killed_run_resumes_from_its_step_dump(tmp_path, local_sweep):
     _kill_when(proc, lambda: (out / "dumps" / "step_t2.dmp").exists()
                and len(ModelRun(out).timeseries) >= 2)
     assert ModelRun(out).status == "interrupted"
-    r = resume_model(out)
+    proc = subprocess.run(_cli("resume", str(out)), capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    r = ModelRun(out)
+    assert json.loads(proc.stdout)["area"] == r.summary["area"]
     assert r.status == "done" and r.manifest["resumes"][0]["step"] >= 2
     assert list(r.timeseries["step"]) == [1, 2, 3, 4]
     ref = ModelRun(local_sweep[1].set_index("model.parameters.ZMAX").loc[0.5, "run_dir"])
