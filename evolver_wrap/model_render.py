@@ -34,8 +34,12 @@ from typing import Any
 
 import jinja2
 
+from . import protocol
 from .model import PARAMETER_LINE, Model, ModelError, is_template
 from .version import __version__
+
+#: the STATUS of a model run that reached its end
+FINISHED = "done"
 
 SCRIPT = "run.cmd"
 RESUME_SCRIPT = "resume.cmd"
@@ -95,10 +99,12 @@ def render_datafile(model: Model) -> str:
 
 
 def _printf(prefix: str, model: Model, with_row: bool) -> str:
-    exprs = list(model.report.values())
-    fmt = " ".join(["%d"] * with_row + ["%.17g"] * len(exprs))
-    args = ", ".join((["ew_row"] if with_row else []) + [f"({e})" for e in exprs])
-    return f'printf "{prefix} {fmt}\\n"' + (f", {args}" if args else "")
+    """The TS row (the row number, then every [model.report] expression) or the final
+    REPORT line (the expressions), as the output protocol declares them."""
+    exprs = [f"({e})" for e in model.report.values()]
+    columns = [("row", "%d", "ew_row")] * with_row + [(n, "%.17g", e) for n, e in
+                                                        zip(model.report, exprs, strict=True)]
+    return protocol.emit_columns(prefix, columns)
 
 
 def _report_command(model: Model) -> str:
@@ -126,12 +132,12 @@ def prologue(model: Model) -> str:
         f"ew_dump_every := {model.dump_every}",
         "// ew_dump: the whole state, as dumps/step_t<row>.dmp",
         'ew_dump := { ew_dump_name := sprintf "dumps/step_t%d.dmp", ew_row; dump ew_dump_name;',
-        '            printf "DUMP %s\\n", ew_dump_name }',
+        f'            {protocol.emit("DUMP", "ew_dump_name")} }}',
     ]
     if model.steps is None and calls_report(model):
         lines += ["// report: one time-series row of every [model.report] expression",
                   _report_command(model)]
-    lines += [f'printf "HEADER {names}\\n"',
+    lines += [protocol.emit_text("HEADER", names),
               "// ---------------------------------------------------------------- the "
               "model's script", ""]
     return "\n".join(lines)
@@ -153,7 +159,8 @@ def epilogue(model: Model) -> str:
         "// the end: every [model.report] expression once, a final dump, the status",
         "ew_final := { " + _printf("REPORT", model, False) + ";",
         '              ew_dump_name := sprintf "dumps/final_t%d.dmp", ew_row; dump ew_dump_name;',
-        '              printf "DUMP %s\\n", ew_dump_name; printf "STATUS done\\n" }',
+        f'              {protocol.emit("DUMP", "ew_dump_name")}; '
+        f'{protocol.emit_text("STATUS", FINISHED)} }}',
         "ew_final", "quit", ""]
     return "\n".join(lines)
 

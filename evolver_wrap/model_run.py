@@ -28,18 +28,18 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from . import protocol
 from .dump import DumpParseError, parse_dump
 from .evolver import (
     EvolverError,
     EvolverScriptError,
-    find_binary,
-    launch,
     output_error,
-    version_banner,
 )
 from .files import atomic_write_json, atomic_write_text, read_json
+from .launcher import current_launcher
 from .model import Model, ModelError
 from .model_render import (
+    FINISHED,
     INDEX,
     RESUME_SCRIPT,
     SCRIPT,
@@ -56,7 +56,7 @@ from .ownership import (
     RunLock,
     interrupting_signals,
 )
-from .run import (
+from .rundir import (
     DUMP_DIR,
     LOG_FILE,
     MANIFEST_FILE,
@@ -70,7 +70,7 @@ from .version import __version__
 
 MODEL_FILE = "model.toml"
 SOURCE_DIR = "source"
-FINISHED_MODEL = "done"
+FINISHED_MODEL = FINISHED
 
 
 class ModelRun(Run):
@@ -124,19 +124,18 @@ class _Output:
             raise output_error(exc, TIMESERIES_FILE) from exc
 
     def _consume(self, line: str) -> None:
-        if line.startswith("TS "):
-            fields = line.split()[1:]
-            if len(fields) == 1 + len(self.names):
-                row = [str(int(fields[0])), *(repr(_number(f)) for f in fields[1:])]
-                self.file.write(",".join(row) + "\n")
-                self.file.flush()
-                self.rows = int(fields[0])
-        elif line.startswith("REPORT"):
-            fields = line.split()[1:]
-            if len(fields) == len(self.names):
-                self.final = {n: _number(f) for n, f in zip(self.names, fields, strict=True)}
-        elif line.startswith("STATUS "):
-            self.status = line.split()[1]
+        rec = protocol.parse(line)
+        if rec is None:
+            return
+        if rec.tag == "TS" and len(rec.items) == 1 + len(self.names):
+            row = [str(int(rec.items[0])), *(repr(_number(f)) for f in rec.items[1:])]
+            self.file.write(",".join(row) + "\n")
+            self.file.flush()
+            self.rows = int(rec.items[0])
+        elif rec.tag == "REPORT" and len(rec.items) == len(self.names):
+            self.final = {n: _number(f) for n, f in zip(self.names, rec.items, strict=True)}
+        elif rec.tag == "STATUS":
+            self.status = rec["status"]
 
     def close(self) -> None:
         try:
@@ -163,7 +162,7 @@ def _manifest(model: Model, binary: Path, command: list[str] | None) -> dict[str
         "model_files": {"datafile": model.datafile_name, "script": model.script_name},
         "parameters": model.resolved_parameters(),
         "evolver_binary": str(binary),
-        "evolver_banner": version_banner(binary),
+        "evolver_banner": current_launcher().version_banner(binary),
         "package_version": __version__,
         "git_commit": _git_commit(),
         "python": sys.version.split()[0],
@@ -194,7 +193,7 @@ def run_model(model: Model, out: str | Path, *, overwrite: bool = False,
     model.validate()
     datafile_text, script_text = render_datafile(model), render_script(model)
     out = Path(out)
-    binary = find_binary(model.precision)
+    binary = current_launcher().find_binary(model.precision)
     manifest = _manifest(model, binary, command)
     if out.exists() and any(p.name != LOCK_FILE for p in out.iterdir()) and not overwrite:
         prepare_directory(out, overwrite)  # refuses, before taking anything
@@ -224,7 +223,8 @@ def _execute(out: Path, model: Model, manifest: dict[str, Any], binary: Path, da
     try:
         with interrupting_signals():
             output = _Output(out, names, append)
-            result = launch(binary, datafile, script, out, out / LOG_FILE, model.timeout_s,
+            result = current_launcher().launch(binary, datafile, script, out, out / LOG_FILE,
+                                               model.timeout_s,
                             on_line=output, on_start=lambda pid: _record_pid(out, manifest,
                                                                              pid, lock),
                             append=append,
@@ -340,7 +340,7 @@ def resume_model(run_dir: str | Path, *, command: list[str] | None = None) -> Mo
         manifest.update({"status": "running", "wrapper_pid": os.getpid(),
                          "host": os.uname().nodename, "end": None})
         atomic_write_json(r.path / MANIFEST_FILE, manifest)
-        binary = find_binary(model.precision)
+        binary = current_launcher().find_binary(model.precision)
         return _execute(r.path, model, manifest, binary, str(dump.relative_to(r.path)),
                         RESUME_SCRIPT, lock, append=True, before=prev)
 

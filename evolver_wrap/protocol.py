@@ -26,7 +26,7 @@ from typing import Any
 
 TYPES = {"float": float, "int": int, "str": str}
 #: ``num``: a number kept as the text Evolver printed (tables are written with Evolver's own
-#: digits); checked to be a number when parsed
+#: digits; nan and the like as printed)
 FORMATS = {"float": "%.10g", "num": "%.10g", "int": "%d", "str": "%s"}
 
 
@@ -100,7 +100,10 @@ LINES: dict[str, LineKind] = {k.tag: k for k in (
     _kind("STEPS", "steps:int", doc="the number of steps taken"),
     _kind("DETACH", "t test:str gap:float:%.6g leading_film_length:float:%.6g",
           doc="the detachment test fired"),
-    _kind("DUMP", "file:str t", doc="a dump was written"),
+    _kind("DUMP", "file:str t", defaults={"t": -1.0},
+          doc="a dump was written (a model's dumps carry no time: -1)"),
+    _kind("REPORT", items="value:num:%.17g",
+          doc="a model's [model.report] values at its end (model_run.py)"),
     _kind("T1", T1_FIELDS, defaults={"t_vanish": -1.0},
           doc="a topological change (t1.py: the T1 log)"),
     _kind("T1REFUSED", "t note:rest", doc="a T1 that Evolver refused"),
@@ -120,8 +123,7 @@ def kind(tag: str) -> LineKind:
 
 
 def _convert(f: Field, text: str) -> Any:
-    if f.type == "num":
-        float(text)  # a ValueError if it is not a number
+    if f.type == "num":  # as printed (nan and the like included)
         return text
     return TYPES[f.type](text) if f.type in TYPES else text
 
@@ -195,6 +197,8 @@ def emit(tag: str, *exprs: str) -> str:
     k = kind(tag)
     fields = [f for f in k.fields if f.type != "rest"]
     rest = [f for f in k.fields if f.type == "rest"]
+    if k.items is None and not rest:  # trailing fields with a default may be left out
+        fields = fields[:max(len(exprs), k.required)]
     n_items = len(exprs) - len(fields) - len(rest)
     if n_items < 0 or (n_items and k.items is None):
         raise ValueError(f"{tag} line: {len(exprs)} expressions for fields "
