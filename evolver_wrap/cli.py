@@ -11,6 +11,7 @@ from .evolver import EvolverError
 from .model import Model
 from .ownership import Interrupted, RunDirectoryError, interrupting_signals
 from .run import Run
+from .rundir import default_run_dir
 from .scene import PRESETS, SceneError
 from .version import __version__
 
@@ -23,16 +24,18 @@ def cmd_run(args: argparse.Namespace) -> int:
     scene = load_scene(args.scene, preset + args.set)
     if isinstance(scene, Model):
         return _run_model(args, scene)
-    out = Path(args.out) if args.out else Path("runs") / f"lens-{scene.hash()}"
+    out = Path(args.out) if args.out else default_run_dir(scene)
     r = run(scene, out, overwrite=args.force, progress=None if not args.quiet else False,
             command=sys.argv, warm_start=args.warm_start)
     if not args.no_plot:
         for p in plot_run(r):
             _say(args, f"wrote {p}")
     s = r.summary
-    keys = ["status", "height", "phi", "drive_pressure", "lens_pressure", "lens_area",
-            "lens_area_drift", "t_end", "steps", "wall_s"]
-    print_json({k: s.get(k) for k in keys})
+    keys = ["status", "kind", "height", "phi", "drive_pressure", "lens_pressure", "lens_area",
+            "lens_area_drift", "area_drift_max", "n_t1", "obstacle_drag", "t_end", "steps",
+            "wall_s"]
+    always = ("status", "t_end", "steps", "wall_s")
+    print_json({k: s.get(k) for k in keys if k in s or k in always})
     _say(args, f"run directory: {out}")
     return 0 if s.get("status") != "failed" else 1
 
@@ -138,15 +141,17 @@ def _say(args: argparse.Namespace, msg: str) -> None:
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="evolver-wrap",
-        description="Viscous-froth simulations of a bubble lens in a channel, through "
-                    "Surface Evolver (Vitasari & Cox).")
+        description="Viscous-froth simulations of two-dimensional foams, dry and wet, "
+                    "through Surface Evolver (Vitasari & Cox): lenses, bamboo trains, "
+                    "staircases, polygons and random foams, with or without an obstacle; "
+                    "and any Surface Evolver model of your own.")
     p.add_argument("--version", action="version", version=f"evolver_wrap {__version__}")
     sub = p.add_subparsers(dest="command", required=True)
 
     r = sub.add_parser("run", help="run one scene (default: the paper's dry lens, "
                                    "A_b 0.205, V_d 2)")
     r.add_argument("scene", nargs="?", help="scene TOML file (default scene if omitted)")
-    r.add_argument("--out", help="run directory (default runs/lens-<scene hash>)")
+    r.add_argument("--out", help="run directory (default runs/<foam kind>-<scene hash>)")
     r.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
                    help="override a scene value, e.g. --set drive.velocity=2.5")
     r.add_argument("--preset", choices=sorted(PRESETS),

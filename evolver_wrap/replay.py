@@ -15,6 +15,7 @@ Recordings are made from real runs with :func:`record` (tests/fixtures/replays/r
 
 from __future__ import annotations
 
+import gzip
 import json
 import os
 import shutil
@@ -25,7 +26,7 @@ from typing import Any
 
 from . import protocol
 from .evolver import EvolverNotFound, EvolverRuntimeError, LaunchResult, command_line
-from .rundir import DUMP_DIR, LOG_FILE, SCENE_FILE
+from .rundir import DUMP_DIR, LOG_FILE, SCENE_FILE, WARM_DATAFILE
 from .scene import Scene
 
 RECORDING_FILE = "recording.json"
@@ -53,12 +54,12 @@ class Replay:
     def version_banner(self, binary: Path) -> str:
         return f"replay of recorded runs in {self.recordings}"
 
-    def recording_for(self, cwd: Path) -> Path:
-        if (self.recordings / LOG_FILE).exists():
+    def recording_for(self, cwd: Path, datafile: str = "") -> Path:
+        if _has_log(self.recordings):
             return self.recordings
-        key = Scene.from_toml(cwd / SCENE_FILE).hash()
+        key = recording_key(Scene.from_toml(cwd / SCENE_FILE), datafile == WARM_DATAFILE)
         rec = self.recordings / key
-        if not (rec / LOG_FILE).exists():
+        if not _has_log(rec):
             known = sorted(p.name for p in self.recordings.iterdir() if p.is_dir()) \
                 if self.recordings.is_dir() else []
             raise EvolverNotFound(f"replay: no recording of scene {key} in "
@@ -70,8 +71,8 @@ class Replay:
                on_start: Callable[[int], None] | None = None, append: bool = False,
                keep_fds: tuple[int, ...] = ()) -> LaunchResult:
         start = time.monotonic()
-        rec = self.recording_for(cwd)
-        lines = (rec / LOG_FILE).read_text(errors="replace").splitlines()
+        rec = self.recording_for(cwd, datafile)
+        lines = _read(rec / LOG_FILE).decode(errors="replace").splitlines()
         lines = _from_dump(lines, datafile) if datafile.startswith(DUMP_DIR + "/") else lines
         self.launches.append({"recording": rec, "datafile": datafile, "script": script,
                               "lines": len(lines)})
@@ -110,11 +111,28 @@ def _from_dump(lines: list[str], datafile: str) -> list[str]:
     raise EvolverRuntimeError(f"replay: the recording has no dump {datafile}")
 
 
+def recording_key(scene: Scene, warm: bool) -> str:
+    """A recording's folder name: the scene's hash (``-warm`` for a warm-started run, whose
+    log differs from a run from rest of the same scene)."""
+    return scene.hash() + ("-warm" if warm else "")
+
+
+def _has_log(rec: Path) -> bool:
+    return (rec / LOG_FILE).exists() or (rec / (LOG_FILE + ".gz")).exists()
+
+
+def _read(path: Path) -> bytes:
+    """A recorded file, plain or gzip-compressed (``<name>.gz``)."""
+    if path.exists():
+        return path.read_bytes()
+    return gzip.decompress(path.with_name(path.name + ".gz").read_bytes())
+
+
 def _copy_dump(rec: Path, cwd: Path, name: str) -> None:
     src = rec / name
-    if src.exists():
+    if src.exists() or src.with_name(src.name + ".gz").exists():
         (cwd / name).parent.mkdir(parents=True, exist_ok=True)
-        shutil.copyfile(src, cwd / name)
+        (cwd / name).write_bytes(_read(src))
 
 
 def _meta(rec: Path) -> dict[str, Any]:
@@ -129,7 +147,8 @@ def record(run_dir: Path, recordings: Path, *, keep_dumps: Callable[[str], bool]
     from .rundir import MANIFEST_FILE, Run
 
     r = Run(run_dir)
-    key = r.scene.hash()
+    m = json.loads((r.path / MANIFEST_FILE).read_text())
+    key = recording_key(r.scene, "warm_start" in m)
     dest = recordings / key
     if dest.exists():
         shutil.rmtree(dest)
@@ -138,7 +157,6 @@ def record(run_dir: Path, recordings: Path, *, keep_dumps: Callable[[str], bool]
     for _, p in r.dumps():
         if keep_dumps is None or keep_dumps(p.name):
             shutil.copyfile(p, dest / DUMP_DIR / p.name)
-    m = json.loads((r.path / MANIFEST_FILE).read_text())
     s = r.summary
     (dest / RECORDING_FILE).write_text(json.dumps({
         "scene_hash": key, "status": s.get("status"), "cpu_s": s.get("cpu_s"),
