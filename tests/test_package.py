@@ -20,25 +20,40 @@ from evolver_wrap.files import json_text, strict
 PACKAGE = Path(evolver_wrap.__file__).parent
 
 
+def _module_name(path: Path) -> str:
+    rel = path.relative_to(PACKAGE.parent).with_suffix("")
+    parts = list(rel.parts)
+    if parts[-1] == "__init__":
+        parts = parts[:-1]
+    return ".".join(parts)
+
+
 def import_graph() -> dict[str, set[str]]:
-    """Module -> the package modules it imports (every import statement, lazy ones in
-    function bodies included: a cycle through a lazy import is still a cycle)."""
+    """Module -> the package modules it imports, for every module of every subpackage
+    (dotted names: ``evolver_wrap.builders.wet``); every import statement counts, lazy ones
+    in function bodies and TYPE_CHECKING blocks included: a cycle through a lazy import is
+    still a cycle."""
+    modules = {_module_name(p): p for p in PACKAGE.rglob("*.py")}
     graph: dict[str, set[str]] = {}
-    for path in PACKAGE.glob("*.py"):
-        name = path.stem
+    for name, path in modules.items():
+        package = name if path.name == "__init__.py" else name.rpartition(".")[0]
         deps: set[str] = set()
         for node in ast.walk(ast.parse(path.read_text())):
-            if isinstance(node, ast.ImportFrom) and node.level == 1:
-                if node.module:
-                    deps.add(node.module.split(".")[0])
-                else:  # from . import x: module x, or a name of the package's __init__
-                    deps.update(a.name if (PACKAGE / f"{a.name}.py").exists() else "__init__"
-                                for a in node.names)
-            elif isinstance(node, ast.ImportFrom) and (node.module or "").startswith(
-                    "evolver_wrap"):
-                parts = (node.module or "").split(".")
-                deps.add(parts[1] if len(parts) > 1 else "__init__")
-        graph[name] = {d for d in deps if (PACKAGE / f"{d}.py").exists()} - {name}
+            if isinstance(node, ast.ImportFrom):
+                if node.level:
+                    base = package.split(".")
+                    base = base[:len(base) - node.level + 1]
+                    target = ".".join(base + ([node.module] if node.module else []))
+                else:
+                    target = node.module or ""
+                for cand in [f"{target}.{a.name}" for a in node.names] + [target]:
+                    if cand in modules:
+                        deps.add(cand)
+                        if cand != target:
+                            break
+            elif isinstance(node, ast.Import):
+                deps.update(a.name for a in node.names if a.name in modules)
+        graph[name] = deps - {name}
     return graph
 
 
@@ -66,7 +81,8 @@ def find_cycle(graph: dict[str, set[str]]) -> list[str] | None:
 
 def test_modules_import_without_cycles():
     graph = import_graph()
-    assert {"cli", "cli_sweep", "run", "render"} <= set(graph)
+    assert {"evolver_wrap.cli", "evolver_wrap.run", "evolver_wrap.builders.wet",
+            "evolver_wrap.builders.polygons"} <= set(graph)
     assert find_cycle(graph) is None, f"import cycle: {' -> '.join(find_cycle(graph))}"
 
 
