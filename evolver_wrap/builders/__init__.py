@@ -22,10 +22,10 @@ if TYPE_CHECKING:
 def build(scene: Scene) -> tuple[Topology, Mesh]:
     """Topology and initial mesh of a scene (raises SceneError for a foam that cannot be
     built: overlapping or disconnected bubbles, fourfold vertices, ...)."""
-    from . import bamboo, lens, polygons, random_foam, staircase
+    from . import bamboo, foam, lens, random_foam, staircase
 
     builders = {"lens": lens.build, "bamboo": bamboo.build, "staircase": staircase.build,
-                "polygons": polygons.build, "random": random_foam.build}
+                "polygons": foam.build, "random": random_foam.build}
     topo, mesh = builders[scene.kind](scene)
     topo.boundaries = channel_boundaries(scene.obstacle is not None)
     return topo, mesh

@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING
 
 from ..geometry import Mesh
 from ..topology import Topology
-from .polygons import build_polygons
+from .foam import build_polygons
 
 if TYPE_CHECKING:
     from ..scene import Scene

@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -38,7 +37,7 @@ from ..geometry import (
     set_area_as_built,
 )
 from ..topology import OUTSIDE, Film, Observable, Region, Topology
-from .common import channel_observables, corners_of, segment_target
+from .common import channel_observables, corners_of
 from .obstacle import (
     OBSTACLE,
     Disc,
@@ -50,7 +49,7 @@ from .obstacle import (
 )
 
 if TYPE_CHECKING:
-    from ..scene import Scene
+    pass
 
 DRIVING = 1
 #: Length of the driving bubble ahead of the foam (units of H).
@@ -387,61 +386,3 @@ def foam_topology(kind: str, m: Mesh, films: list[Film], n_bubbles: int,
                     observables=[*drive, *rest, *steady])
     topo.check()
     return topo
-
-
-def build_polygons(scene: Scene, polygons: list[list[Point]], kind: str
-                   ) -> tuple[Topology, Mesh]:
-    """Topology and mesh of a foam of the given bubble polygons (dry or wet; an obstacle's
-    arcs as sides between points on its circle)."""
-    from .obstacle import disc_of
-
-    width = scene.channel.width
-    g = foam_graph(polygons, width, disc_of(scene))
-    seg = segment_target(scene)
-    if scene.wet:
-        from .wet import wet_mesh
-
-        m, films, borders = wet_mesh(g, scene, seg, len(polygons))
-    else:
-        m, films = dry_mesh(g, width, seg, len(polygons))
-        borders = []
-    topo = foam_topology(kind, m, films, len(polygons), borders)
-    if g.disc is not None:
-        from .obstacle import obstacle_observables
-
-        topo.observables += obstacle_observables()
-    return topo, m
-
-
-def polygons_from_datafile(path: Path) -> list[list[Point]]:
-    """The bodies of a 2D string-model Evolver datafile as polygons (each body's facet
-    loop); bodies are taken in id order."""
-    from ..dump import DumpParseError, parse_dump
-
-    try:
-        d = parse_dump(path, require_read=False)
-    except (OSError, DumpParseError) as exc:
-        raise _error(f"file {str(path)!r}: cannot read it as an Evolver datafile ({exc})"
-                     ) from exc
-    v, e = d.vertices, d.edges
-    polys = []
-    for _, body in d.bodies.iterrows():
-        loop: list[int] = []
-        for f in body["facets"]:
-            edges = d.facets.loc[abs(f), "edges"]
-            edges = edges if f > 0 else [-x for x in reversed(edges)]
-            for ed in edges:
-                row = e.loc[abs(ed)]
-                loop.append(int(row["v1"] if ed > 0 else row["v2"]))
-        polys.append([(float(v.loc[p, "x"]), float(v.loc[p, "y"])) for p in loop])
-    if not polys:
-        raise _error(f"file {str(path)!r} has no bodies")
-    return polys
-
-
-def build(scene: Scene) -> tuple[Topology, Mesh]:
-    """The ``polygons`` kind: the scene's own bubbles, or a datafile's bodies."""
-    f = scene.foam
-    polys = ([list(p) for p in f.polygons] if f.polygons
-             else polygons_from_datafile(Path(f.file)))
-    return build_polygons(scene, polys, "polygons")

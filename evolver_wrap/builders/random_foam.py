@@ -34,8 +34,8 @@ import numpy as np
 
 from ..geometry import Mesh
 from ..topology import Topology
+from .foam import build_polygons
 from .obstacle import Disc, clip, disc_of, exact_area
-from .polygons import build_polygons
 
 if TYPE_CHECKING:
     from ..scene import Scene
