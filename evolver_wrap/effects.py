@@ -78,6 +78,8 @@ class Effect:
     globals: bool = False
     #: names it declares there or in its block that other blocks use
     declares: tuple[str, ...] = field(default_factory=tuple)
+    #: effects it replaces when selected (e.g. a coarsening foam has no steady state)
+    excludes: tuple[str, ...] = ()
 
 
 def _dynamic(pred: Callable[[Scene, Topology], bool]) -> Need:
@@ -164,4 +166,6 @@ class Selection:
 def select(scene: Scene, topo: Topology) -> Selection:
     """The effects ``scene`` needs (a static scene gets no stepping; a dry one no
     Plateau-border code; a foam that cannot rearrange no T1 code)."""
-    return Selection(tuple(e for e in EFFECTS if e.needed(scene, topo)))
+    chosen = [e for e in EFFECTS if e.needed(scene, topo)]
+    excluded = {name for e in chosen for name in e.excludes}
+    return Selection(tuple(e for e in chosen if e.name not in excluded))

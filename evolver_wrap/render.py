@@ -158,6 +158,7 @@ def render(scene: Scene) -> Rendered:
         "implicit_max_points": IMPLICIT_MAX_POINTS,
         "pressure_dense": len(mesh.bodies) <= DENSE_PRESSURE_MAX,
         "obstacle": scene.obstacle,
+        "scene": scene,  # an effect's own settings: scene.<its section>
     }
     return Rendered(
         datafile=env.get_template(DATAFILE_TEMPLATE).render(**ctx),
