@@ -235,6 +235,16 @@ class Drive:
 
 
 @dataclass(frozen=True)
+class Diffusion:
+    """Gas diffusion through the films: each film between two bubbles passes gas from the
+    bubble at higher pressure to the other at ``coefficient`` (kappa) x the pressure
+    difference per unit length. Walls, the obstacle, the driving bubble and the downstream
+    gas are impermeable (docs/coarsening.md)."""
+
+    coefficient: float = 0.0  #: kappa, >= 0
+
+
+@dataclass(frozen=True)
 class PlateauBorders:
     """Liquid at every vertex: a bulk border at the junction and one at each wall contact.
 
@@ -348,6 +358,7 @@ class Scene:
     plateau_borders: PlateauBorders | None = None
     numerics: Numerics = field(default_factory=Numerics)
     obstacle: Obstacle | None = None
+    diffusion: Diffusion | None = None
 
     # ------------------------------------------------------------------ properties
     @property
@@ -391,6 +402,8 @@ class Scene:
             del d["numerics"]["t1_horizon"]
         if self.obstacle is not None:  # absent from every scene without one (hash unchanged)
             d["obstacle"] = dataclasses.asdict(self.obstacle)
+        if self.diffusion is not None:  # likewise
+            d["diffusion"] = dataclasses.asdict(self.diffusion)
         return d
 
     @classmethod
@@ -398,7 +411,7 @@ class Scene:
         """Build and validate a scene; unknown sections or keys are errors."""
         sections = {"channel": Channel, "foam": Foam, "lens": Lens, "drive": Drive,
                     "plateau_borders": PlateauBorders, "numerics": Numerics,
-                    "obstacle": Obstacle}
+                    "obstacle": Obstacle, "diffusion": Diffusion}
         unknown = set(data) - set(sections)
         if unknown:
             raise SceneError(
@@ -428,8 +441,8 @@ class Scene:
                                  f"{sorted(f'obstacle.{k}' for k in set(allowed) - set(values))})")
             kwargs = {k: _coerce(f"{name}.{k}", v, allowed[k].type) for k, v in values.items()}
             parts[name] = kind(**kwargs)
-        if "drive" not in parts:
-            parts["drive"] = None
+        if "drive" not in parts:  # a static scene; one that coarsens is stepped at rest
+            parts["drive"] = Drive(velocity=0.0) if "diffusion" in parts else None
         kind = parts["foam"].kind if "foam" in parts else "lens"
         if kind != "lens" and "lens" in data:
             raise SceneError(f"{source}: [lens] is only for foam.kind = 'lens' (this scene's "
@@ -586,6 +599,15 @@ class Scene:
         if self.drive is not None:
             v = self.drive.velocity
             _check("drive.velocity", v, 0 <= v <= 100 and math.isfinite(v), "in [0, 100]")
+        if self.diffusion is not None:
+            k = self.diffusion.coefficient
+            _check("diffusion.coefficient", k, 0 <= k <= 10 and math.isfinite(k), "in [0, 10]")
+            if self.wet:
+                raise SceneError("[diffusion]: dry foams only (plateau_borders.area_ratio = 0): "
+                                 "gas diffusion through Plateau borders is not written")
+            if self.drive is None:
+                raise SceneError("[diffusion]: a coarsening foam is stepped in time; give "
+                                 "[drive] (velocity = 0 for a foam at rest)")
         if self.plateau_borders is not None:
             pb = self.plateau_borders
             _check("plateau_borders.area_ratio", pb.area_ratio, 0 <= pb.area_ratio <= 0.05,

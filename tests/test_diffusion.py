@@ -1,0 +1,89 @@
+"""Gas diffusion through the films (coarsening): von Neumann's law with the real Evolver, and
+the effect rendered only where a scene asks for it."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from evolver_wrap.effects import select
+from evolver_wrap.render import build, render
+from evolver_wrap.run import run
+from evolver_wrap.scene import Scene, SceneError
+
+KAPPA = 0.005
+
+
+def coarsening(**diffusion) -> Scene:
+    return Scene.from_dict({"foam": {"kind": "random", "bubbles": 30, "seed": 3},
+                            "diffusion": {"coefficient": KAPPA, **diffusion},
+                            "numerics": {"t_max": 0.3, "report_interval": 0.01,
+                                         "dump_interval": 0.15}})
+
+
+def test_diffusion_is_rendered_only_where_a_scene_asks_for_it():
+    plain = Scene.from_dict({"foam": {"kind": "random", "bubbles": 12, "seed": 2},
+                             "drive": {"velocity": 1.0}})
+    assert "diffusion" not in render(plain).script
+    scene = coarsening()
+    assert scene.dynamic and scene.drive.velocity == 0.0  # stepped at rest
+    sel = select(scene, build(scene)[0])
+    assert "diffusion" in sel.blocks and "steady" not in sel.blocks  # no steady state
+    assert sel.hooks["area_rates"] == ["set_area_rates", "add_diffusion_rates"]
+    assert f"diffusion_kappa := {KAPPA!r}" in render(scene).script
+
+
+@pytest.mark.parametrize("data, match", [
+    ({"diffusion": {"coefficient": -1.0}}, r"diffusion.coefficient = -1.* in \[0, 10\]"),
+    ({"diffusion": {"coefficient": 0.1},
+      "plateau_borders": {"area_ratio": 0.001, "contact_angle": 0.2}}, "dry foams only"),
+    ({"diffusion": {"kappa": 0.1}}, "unknown key"),
+])
+def test_bad_diffusion_is_refused_naming_the_key(data, match):
+    with pytest.raises(SceneError, match=match):
+        Scene.from_dict({"foam": {"kind": "random", "bubbles": 12, "seed": 2}, **data})
+
+
+def interior_bubbles(topo) -> list[int]:
+    """Bubbles all of whose films are shared with other bubbles, none ending on a wall."""
+    bubbles = {b.id for b in topo.bubbles}
+    wall_films = {f for c in topo.corners if c.kind == "wall_contact" for f in c.films}
+    return [b.number for b in topo.bubbles
+            if all(f.left in bubbles and f.right in bubbles and f.id not in wall_films
+                   for f in topo.films_of(b.id))]
+
+
+@pytest.mark.evolver
+def test_von_neumann_law_in_a_coarsening_foam(tmp_path):
+    """dA/dt = kappa gamma (pi/3)(n - 6) / (1 + kappa lambda) for every interior bubble: the
+    viscous froth's von Neumann law (the drag term, exact for 120-degree junctions; see
+    fe_scripts/blocks/diffusion.cmd.j2), von Neumann's own in the slow limit. Measured at
+    30 bubbles, kappa 0.005, t in [0.1, 0.3]: slope/exact - 1 = 1e-5, every bubble within
+    2e-5; six-sided bubbles |dA/dt| < 3e-8; total area kept to 1e-11."""
+    r = run(coarsening(), tmp_path / "coarsening", progress=False)
+    assert r.summary["status"] == "t_max" and r.summary["n_t1"] == 0
+    b = r.bubbles
+    inner = interior_bubbles(r.topology)
+    assert len(inner) >= 6
+    exact = KAPPA * math.pi / 3 / (1 + KAPPA)
+    rates, sides = [], []
+    for k in inner:
+        g = b[(b["bubble"] == k) & (b["t"] >= 0.1)]
+        n = int(g["n_sides"].iloc[0])
+        assert (g["n_sides"] == n).all()
+        rates.append(np.polyfit(g["t"], g["area"], 1)[0])
+        sides.append(n - 6)
+    rates, sides = np.array(rates), np.array(sides)
+    assert set(sides) - {0}, "no bubble off six sides among the interior ones"
+    slope = float(rates @ sides / (sides @ sides))
+    assert slope / exact - 1 == pytest.approx(0, abs=1e-3)
+    assert slope / (KAPPA * math.pi / 3) - 1 == pytest.approx(0, abs=1e-2)  # von Neumann's
+    off = sides != 0
+    assert np.abs(rates[off] / (exact * sides[off]) - 1).max() < 2e-3
+    assert np.abs(rates[~off]).max() < 1e-6
+    total = b.groupby("t")["area"].sum()
+    assert abs(total.iloc[-1] / total.iloc[0] - 1) < 1e-9  # the walls pass no gas
+    ts = r.timeseries
+    assert abs(ts["drive_area"].iloc[-1] / ts["drive_area"].iloc[0] - 1) < 1e-9
