@@ -8,6 +8,7 @@ the spanning film in radians, positive when the junction lags behind the film's 
 from __future__ import annotations
 
 import math
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -236,3 +237,39 @@ def corner_angles(dump: Any, contact_angle: float | None = None,
         rows.append({"vertex": int(vid), "kind": name, "angle": angle, "target": target,
                      "error": angle - target})
     return pd.DataFrame(rows)
+
+
+FOAM_STATS_FILE = "foam_stats.csv"
+FOAM_STATS_COLUMNS = ["t", "n_bubbles", "mean_area", "mean_sides", "mu2"]
+
+
+def foam_stats(bubbles: pd.DataFrame, times: list[float]) -> pd.DataFrame:
+    """The bubbles' statistics at each of ``times`` (the reports nearest them): their
+    number, mean area, mean number of sides <n> and mu2 = <(n - <n>)^2> (sides: the films
+    of a bubble, walls not counted, as in bubbles.csv)."""
+    rows = []
+    if bubbles.empty:
+        return pd.DataFrame(columns=FOAM_STATS_COLUMNS)
+    reports = np.unique(bubbles["t"].to_numpy())
+    for t in times:
+        at = reports[np.argmin(np.abs(reports - t))]
+        g = bubbles[bubbles["t"] == at]
+        n = g["n_sides"].to_numpy(float)
+        rows.append({"t": float(at), "n_bubbles": len(g), "mean_area": float(g["area"].mean()),
+                     "mean_sides": float(n.mean()), "mu2": float(((n - n.mean()) ** 2).mean())})
+    return pd.DataFrame(rows, columns=FOAM_STATS_COLUMNS).drop_duplicates("t")
+
+
+def write_foam_stats(out: Path) -> dict[str, Any]:
+    """foam_stats.csv of a run directory, at its dumps' times; the summary's ``mean_sides``
+    and ``mu2`` at its end."""
+    from .files import atomic_write_text
+    from .rundir import BUBBLES_FILE, Run, read_timeseries
+
+    times = sorted({t for t, _ in Run(out).dumps()})
+    stats = foam_stats(read_timeseries(out / BUBBLES_FILE), times)
+    atomic_write_text(out / FOAM_STATS_FILE, stats.to_csv(index=False))
+    if stats.empty:
+        return {}
+    last = stats.iloc[-1]
+    return {"mean_sides": float(last["mean_sides"]), "mu2": float(last["mu2"])}

@@ -28,7 +28,8 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 from .kinds import abilities
 
@@ -80,6 +81,32 @@ class Effect:
     declares: tuple[str, ...] = field(default_factory=tuple)
     #: effects it replaces when selected (e.g. a coarsening foam has no steady state)
     excludes: tuple[str, ...] = ()
+    #: what the run's end makes of its output: (run directory, scene) -> summary fields,
+    #: writing any table of its own (the T1 log, the obstacle's drag, the foam statistics)
+    after_run: Callable[[Path, Scene], dict[str, Any]] | None = None
+
+
+def _t1_log(out: Path, scene: Scene) -> dict[str, Any]:
+    """t1.csv and n_t1, t_first_t1, ... (t1.py)."""
+    from .rundir import LOG_FILE, topology_of
+    from .t1 import write_t1_log
+
+    return write_t1_log(out, out / LOG_FILE, topology_of(out))
+
+
+def _obstacle_drag(out: Path, scene: Scene) -> dict[str, Any]:
+    """obstacle_drag, obstacle_lift over the last window (obstacle.py)."""
+    from .obstacle import drag_fields
+    from .rundir import TIMESERIES_FILE, read_timeseries
+
+    return drag_fields(read_timeseries(out / TIMESERIES_FILE), scene)
+
+
+def _foam_stats(out: Path, scene: Scene) -> dict[str, Any]:
+    """foam_stats.csv: the bubbles' statistics at every dump (analysis.py)."""
+    from .analysis import write_foam_stats
+
+    return write_foam_stats(out)
 
 
 def _dynamic(pred: Callable[[Scene, Topology], bool]) -> Need:
@@ -90,7 +117,7 @@ EFFECTS: tuple[Effect, ...] = (
     # ---- every scene: state, measurement, dumps, the mesh and the static shape
     Effect("globals", "the channel, the numerics, the films and regions"),
     Effect("obstacle", "the fixed disc: its force on the foam, its arcs' area moments",
-           needed=lambda s, t: s.obstacle is not None,
+           needed=lambda s, t: s.obstacle is not None, after_run=_obstacle_drag,
            declares=("ob_fx", "ob_fy", "obstacle_force_x", "obstacle_moments")),
     Effect("lens_shape", "the lens's height and the spanning film's turning angle phi",
            needed=lambda s, t: t.lens is not None, globals=True,
@@ -124,7 +151,8 @@ EFFECTS: tuple[Effect, ...] = (
                   Hook("after_move", "keep_sweep", 30))),
     Effect("diffusion", "gas diffusion through the films between bubbles (coarsening)",
            needed=lambda s, t: s.diffusion is not None,
-           hooks=(Hook("area_rates", "add_diffusion_rates", 60),), excludes=("steady",)),
+           hooks=(Hook("area_rates", "add_diffusion_rates", 60),), excludes=("steady",),
+           after_run=_foam_stats),
     Effect("steady", "the steady-state test over windows", needed=stepped,
            hooks=(Hook("stop", "check_steady", 30),)),
     Effect("detach", "the lens's detachment test (from its topology)",
@@ -136,7 +164,7 @@ EFFECTS: tuple[Effect, ...] = (
            needed=lambda s, t: rearranges(s)),
     Effect("t1", "interior T1s and the T1 bookkeeping",
            needed=lambda s, t: rearranges(s), globals=True,
-           hooks=(Hook("topology_change", "check_t1"),)),
+           hooks=(Hook("topology_change", "check_t1"),), after_run=_t1_log),
     Effect("stepper", "the time loop: calls the hooks", needed=stepped),
 )
 

@@ -11,11 +11,10 @@ from typing import Any
 
 from .analysis import summarise
 from .disk import disk_full_if_no_room, release_space, set_aside_partial_dumps
-from .effects import rearranges
+from .effects import select
 from .evolver import EvolverError, SimulationFailed, output_error
 from .files import atomic_write_json
 from .launcher import current_launcher
-from .obstacle import drag_fields
 from .ownership import Interrupted, RunDirectoryError, RunLock, interrupting_signals
 from .rundir import (
     BUBBLES_FILE,
@@ -29,7 +28,6 @@ from .rundir import (
 )
 from .scene import Scene
 from .stream import OutputStream
-from .t1 import write_t1_log
 from .timestamps import now
 
 
@@ -94,10 +92,7 @@ def execute(out: Path, scene: Scene, manifest: dict[str, Any], binary: Path, dat
                         windows=stream.windows if stream else None,
                         bubbles=read_timeseries(out / BUBBLES_FILE))
     summary.update(_detach_fields(status, summary, stream))
-    if rearranges(scene):  # the T1 log (t1.csv) of a foam that can rearrange
-        summary.update(write_t1_log(out, out / LOG_FILE, topology_of(out)))
-    if scene.obstacle is not None:  # obstacle_drag (evolver_wrap/obstacle.py)
-        summary.update(drag_fields(read_timeseries(out / TIMESERIES_FILE), scene))
+    summary.update(_after_run(out, scene))
     manifest.update({"end": now(), "status": status, "reason": reason})
     _record_end(out, summary, manifest, error)
     if error is not None:
@@ -106,6 +101,19 @@ def execute(out: Path, scene: Scene, manifest: dict[str, Any], binary: Path, dat
         raise SimulationFailed(f"the simulation stopped itself at t = {stream.t:g}: "
                                f"{reason}", out / LOG_FILE)
     return Run(out)
+
+
+def _after_run(out: Path, scene: Scene) -> dict[str, Any]:
+    """The summary fields of the run's effects (the T1 log, the obstacle's drag, ...:
+    effects.Effect.after_run), from the topology the run was rendered with."""
+    topo = topology_of(out)
+    if topo is None:
+        return {}
+    fields: dict[str, Any] = {}
+    for effect in select(scene, topo).effects:
+        if effect.after_run is not None:
+            fields.update(effect.after_run(out, scene))
+    return fields
 
 
 def _detach_fields(status: str, summary: dict[str, Any],

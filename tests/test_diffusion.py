@@ -6,8 +6,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pandas as pd
 import pytest
 
+from evolver_wrap.analysis import foam_stats
 from evolver_wrap.effects import select
 from evolver_wrap.render import build, render
 from evolver_wrap.run import run
@@ -87,3 +89,18 @@ def test_von_neumann_law_in_a_coarsening_foam(tmp_path):
     assert abs(total.iloc[-1] / total.iloc[0] - 1) < 1e-9  # the walls pass no gas
     ts = r.timeseries
     assert abs(ts["drive_area"].iloc[-1] / ts["drive_area"].iloc[0] - 1) < 1e-9
+    stats = pd.read_csv(r.path / "foam_stats.csv")  # one row per dump: t 0, 0.15, 0.3
+    assert list(stats.columns) == ["t", "n_bubbles", "mean_area", "mean_sides", "mu2"]
+    assert stats["t"].tolist() == pytest.approx([0.0, 0.15, 0.3])
+    assert (stats["n_bubbles"] == 30).all()
+    assert stats["mean_area"].iloc[-1] == pytest.approx(total.iloc[-1] / 30, rel=1e-9)
+    assert r.summary["mu2"] == pytest.approx(stats["mu2"].iloc[-1]) and r.summary["mu2"] > 0
+
+
+def test_foam_statistics_of_a_table():
+    b = pd.DataFrame({"t": [0.0] * 3 + [1.0] * 3, "bubble": [1, 2, 3] * 2,
+                      "area": [1.0, 2.0, 3.0, 1.5, 1.5, 3.0], "n_sides": [5, 6, 7, 6, 6, 6]})
+    s = foam_stats(b, [0.0, 0.98])
+    assert s["t"].tolist() == [0.0, 1.0] and s["mean_area"].tolist() == [2.0, 2.0]
+    assert s["mean_sides"].tolist() == [6.0, 6.0]
+    assert s["mu2"].tolist() == pytest.approx([2 / 3, 0.0])
