@@ -107,6 +107,26 @@ def test_the_t1_log_of_a_replayed_staircase(tmp_path):
     assert per_report.tolist() == widths
 
 
+def test_a_wall_t1_that_adds_a_film_slot_loses_no_row(tmp_path):
+    """The symmetric obstacle foam at V_d 1 to t = 0.5 (recorded): the second bubble to
+    leave the obstacle (t = 0.4656) gets a new film slot, 11, and the FILMS lines grow from
+    10 to 11 values. films.csv (long form) has every film at every report, film_11 from
+    then on; in the wide form every row after it was dropped."""
+    scene = Scene.from_toml(Path(__file__).parents[1] / "scenes" / "obstacle_symmetric.toml"
+                            ).with_overrides({"drive.velocity": 1.0, "numerics.t_max": 0.5})
+    with using(Replay(RECORDINGS)):
+        r = run(scene, tmp_path / "sym", progress=False)
+    lines = (r.path / "evolver.log").read_text().splitlines()
+    widths = [len(x.items) for x in protocol.parse_lines(lines, "FILMS")]
+    assert widths[0] == 10 and widths[-1] == 11
+    assert r.films.groupby("t").size().tolist() == widths
+    t1 = pd.read_csv(r.path / "t1.csv")
+    t_new = t1.loc[t1["film"] == 11, "t"].iloc[0]
+    slot = r.films[r.films["film"] == "film_11"]
+    assert slot["t"].min() > t_new and slot["t"].min() - t_new < 0.002
+    assert r.summary["status"] == "t_max"
+
+
 def test_a_sweep_runs_and_caches_through_replays(tmp_path, monkeypatch):
     """A sweep's points run in worker processes: the replay is named by the environment."""
     from evolver_wrap.sweep import sweep
