@@ -38,7 +38,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from evolver_wrap import theory
+from evolver_wrap import protocol, theory
 from evolver_wrap.analysis import aitken_limit
 from evolver_wrap.run import run
 from evolver_wrap.scene import DEFAULT_SCENE
@@ -51,12 +51,8 @@ THEORY = {"height": "height", "phi": "phi", "drive_pressure": "drive_pressure"}
 
 def windows_of(log: Path) -> list[dict[str, float]]:
     """The WINDOW lines of an evolver.log: time and the means (names from NAMES)."""
-    out = []
-    for line in log.read_text().splitlines():
-        if line.startswith("WINDOW "):
-            f = [float(x) for x in line.split()[1:]]
-            out.append({"t": f[0], **dict(zip(NAMES, f[1:1 + len(NAMES)], strict=True))})
-    return out
+    return [{"t": w["t"], **dict(zip(NAMES, w.items[:len(NAMES)], strict=True))}
+            for w in protocol.parse_lines(log.read_text().splitlines(), "WINDOW")]
 
 
 def rest(cur: float, last: float, prev: float) -> float:

@@ -19,6 +19,7 @@ import sys
 import tempfile
 from pathlib import Path
 
+from evolver_wrap import protocol
 from evolver_wrap.evolver import find_binary, launch
 from evolver_wrap.files import atomic_write_text
 
@@ -35,10 +36,10 @@ def profile(dump: Path, steps: int) -> dict[str, float]:
         (work / "profile.cmd").write_text(PROFILE_CMD.replace("PF_STEPS", str(steps)))
         lines: list[str] = []
         launch(find_binary(), "start.dmp", "profile.cmd", work, work / "log.txt", 1800,
-               on_line=lambda ln: lines.append(ln) if ln.startswith("PROFILE") else None)
+               on_line=lines.append)
     out: dict[str, float] = {}
-    for ln in lines:
-        for key, val in re.findall(r"([a-z_0-9]+) (-?[0-9.]+)", ln):
+    for rec in protocol.parse_lines(lines, "PROFILE"):
+        for key, val in re.findall(r"([a-z_0-9]+) (-?[0-9.]+)", rec["note"]):
             out[key] = float(val)
     return out
 

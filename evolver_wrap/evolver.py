@@ -18,6 +18,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+from . import protocol
 from .ownership import die_with_parent
 
 INSTALL_HINT = (
@@ -141,7 +142,7 @@ def command_line(binary: Path, script: str, datafile: str) -> list[str]:
 #: before the first step (tens of seconds for a wet foam) is covered by timeout_s alone.
 #: Environment variables EVOLVER_WRAP_STALL_FACTOR / EVOLVER_WRAP_STALL_MIN_S override the
 #: defaults (e.g. on a cluster with slow nodes).
-PROGRESS_PREFIX = "TS "  # the time-series line (protocol.py)
+PROGRESS_PREFIX = protocol.kind("TS").tag + " "  # a time-series row (protocol.py)
 STALL_FACTOR = 50.0
 STALL_MIN_S = 60.0
 STALL_WARMUP = 5

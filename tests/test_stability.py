@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import pytest
 
+from evolver_wrap import protocol
 from evolver_wrap.evolver import find_binary, launch
 from evolver_wrap.render import DATAFILE, SCRIPT, render
 from evolver_wrap.scene import DEFAULT_SCENE, PRESETS, Numerics, Scene, SceneError
@@ -33,8 +34,8 @@ def test_running_script_detects_the_zig_zag(tmp_path):
     lines: list[str] = []
     launch(find_binary("d"), DATAFILE, SCRIPT, tmp_path, tmp_path / "log", 300,
            on_line=lines.append)
-    status = [ln for ln in lines if ln.startswith("STATUS ")]
-    assert status == ["STATUS failed mesh_oscillation"], status
+    status = [(r["status"], r["reason"]) for r in protocol.parse_lines(lines, "STATUS")]
+    assert status == [("failed", "mesh_oscillation")], status
 
 
 @pytest.mark.evolver
