@@ -9,7 +9,7 @@ from typing import Any
 
 from .files import atomic_write_text
 from .ownership import RunDirectoryError
-from .render import render_warm_start, template_digest
+from .render import render_warm_start
 from .rundir import (
     MANIFEST_FILE,
     SCRIPT,
@@ -38,11 +38,6 @@ def warm_start_source(scene: Scene, path: Path) -> Run:
     if not scene.dynamic or src.status not in ("steady", "t_max"):
         raise RunDirectoryError(f"warm start: {path} is {src.status}; a driven scene can start "
                                 "only from a steady or t_max run")
-    # the source's dump carries its procedures: they must be this package's
-    if src.manifest.get("template_digest") != template_digest():
-        raise RunDirectoryError(f"warm start: {path} was run with other templates "
-                                f"(digest {src.manifest.get('template_digest')}, now "
-                                f"{template_digest()}); run it again first")
     a, b = _flat(src.scene), _flat(scene)
     differ = sorted(k for k in set(a) | set(b)
                     if a.get(k) != b.get(k) and k not in WARM_START_FREE)
@@ -64,5 +59,14 @@ def write_warm_start(out: Path, scene: Scene, src: Run, manifest: dict[str, Any]
     atomic_write_text(out / SCRIPT, render_warm_start(scene, src.path, t_src, v_src, columns))
     manifest["warm_start"] = {"source": str(src.path), "dump": str(dump), "t": t_src,
                               "velocity": v_src}
+    # The source's dump carries its procedures, and the warm start runs them: a source run
+    # with other templates (an older run directory) gives a run of those templates, and the
+    # manifest says so (its template_digest is the source's, so no cache takes it for a run
+    # of today's templates).
+    digest = src.manifest.get("template_digest")
+    if digest != manifest["template_digest"]:
+        manifest["warm_start"]["templates_now"] = manifest["template_digest"]
+        manifest["template_digest"] = digest
+        manifest["warm_start"]["procedures"] = "the source run's (other templates)"
     manifest["evolver_command"][-1] = WARM_DATAFILE
     return WARM_DATAFILE

@@ -49,7 +49,10 @@ def test_warm_start_refuses_a_source_that_does_not_fit(source, tmp_path):
 
 
 @pytest.mark.evolver
-def test_warm_start_refuses_a_source_run_with_other_templates(source, tmp_path):
+def test_a_warm_start_from_a_run_with_other_templates_runs_and_says_so(source, tmp_path):
+    """An older run directory (other templates) still serves as a warm start: the run
+    uses the source's procedures (its dump carries them), and its manifest names the
+    source's template digest, not today's."""
     import shutil
 
     from evolver_wrap.files import atomic_write_json, read_json
@@ -59,5 +62,8 @@ def test_warm_start_refuses_a_source_run_with_other_templates(source, tmp_path):
     manifest = read_json(stale / "manifest.json")
     manifest["template_digest"] = "0000000000000000"
     atomic_write_json(stale / "manifest.json", manifest)
-    with pytest.raises(RunDirectoryError, match="other templates"):
-        run(DEFAULT_SCENE, tmp_path / "w", progress=False, warm_start=stale)
+    w = run(DEFAULT_SCENE, tmp_path / "w", progress=False, warm_start=stale)
+    assert w.status == "steady"
+    assert w.manifest["template_digest"] == "0000000000000000"
+    assert w.manifest["warm_start"]["procedures"] == "the source run's (other templates)"
+    assert w.manifest["warm_start"]["templates_now"] == source.manifest["template_digest"]
