@@ -1,12 +1,15 @@
 """An animation of a run: the films of every dump, bubbles filled by pressure or by their
-number of sides, written as a GIF (matplotlib's Pillow writer) or an MP4 (ffmpeg).
+number of sides, written as a GIF (matplotlib's Pillow writer) or an MP4 (H.264 through
+ffmpeg: the system's if there is one, else the binary the ``imageio-ffmpeg`` package ships);
+:func:`still` draws one frame as a PNG.
 
 Each frame is drawn from the dump alone (the facet loop of every body, the edges with
 ``film > 0``), so frames after a topology change (a T1) are drawn as they are: nothing
 relies on the film ids or the corners of the initial mesh. The pressure of a bubble is the
 viscous-froth pressure of ``bubbles.csv`` at the report nearest the dump's time; its
 number of sides is counted in the dump (the films of its loop, each ending at a corner).
-The colour scale is the same for every frame.
+The colour scale is the same for every frame. The figure is sized to the foam (the axes
+take the foam's aspect ratio, the colour bar beside them), so a frame has no blank band.
 """
 
 from __future__ import annotations
@@ -28,6 +31,7 @@ from matplotlib.patches import Circle  # noqa: E402
 
 from .boundaries import VK  # noqa: E402
 from .dump import Dump, parse_dump  # noqa: E402
+from .plots import page_figsize  # noqa: E402
 from .run import Run, RunDirectoryError  # noqa: E402
 
 COLOR_BY = ("pressure", "n_sides")
@@ -89,7 +93,8 @@ def animate(run: Run, path: Path | None = None, *, color_by: str = "pressure",
             fps: float = 10.0, dpi: int = 100, progress: bool = True,
             max_frames: int | None = None) -> Path:
     """Write the animation of ``run``'s dumps to ``path`` (default ``animation.gif`` in the
-    run directory; an ``.mp4`` name needs ffmpeg). Returns the path written.
+    run directory; an ``.mp4`` name writes H.264 through :func:`ffmpeg_exe`). Returns the
+    path written.
 
     ``max_frames`` keeps that many dumps evenly spread over the run (first and last kept).
     """
@@ -105,9 +110,64 @@ def animate(run: Run, path: Path | None = None, *, color_by: str = "pressure",
     fmt = path.suffix.lower().lstrip(".")
     if fmt not in FORMATS:
         raise ValueError(f"animation file {path.name!r}: allowed suffixes .gif, .mp4")
-    if fmt == "mp4" and shutil.which("ffmpeg") is None:
-        raise ValueError(f"animation file {path.name!r}: MP4 needs ffmpeg, which is not "
-                         "installed (write a .gif instead)")
+    if fmt == "mp4":
+        matplotlib.rcParams["animation.ffmpeg_path"] = ffmpeg_exe()
+    fig, draw, n = _figure(run, color_by, max_frames)
+    # whole, even pixel sizes (H.264 with yuv420p needs an even width and height)
+    fig.set_size_inches(*(2 * np.ceil(np.asarray(fig.get_size_inches()) * dpi / 2) / dpi))
+    writer = (PillowWriter(fps=fps) if fmt == "gif"
+              else FFMpegWriter(fps=fps, codec="libx264", extra_args=["-pix_fmt", "yuv420p"]))
+    tick, close = _progress(n, path.name, progress)
+    tmp = path.with_name(f".{path.stem}.partial{path.suffix}")
+    try:
+        with writer.saving(fig, str(tmp), dpi):
+            for i in range(n):
+                draw(i)
+                writer.grab_frame()
+                tick()
+        tmp.replace(path)
+    finally:
+        close()
+        plt.close(fig)
+        tmp.unlink(missing_ok=True)
+    return path
+
+
+def still(run: Run, path: Path | None = None, *, color_by: str = "pressure",
+          dpi: int = 130) -> Path:
+    """Draw the last dump of ``run`` as a PNG (default ``foam_last.png`` in the run
+    directory), as a frame of :func:`animate` draws it. Returns the path written."""
+    if color_by not in COLOR_BY:
+        raise ValueError(f"color_by = {color_by!r}: allowed {', '.join(COLOR_BY)}")
+    if not (run.path / "manifest.json").exists():
+        raise RunDirectoryError(f"{run.path} is not a run directory (no manifest.json)")
+    path = Path(path) if path else run.path / "foam_last.png"
+    fig, draw, n = _figure(run, color_by, None, last_only=True)
+    try:
+        draw(n - 1)
+        tmp = path.with_name(f".{path.stem}.partial{path.suffix}")
+        fig.savefig(tmp, dpi=dpi, format="png")
+        tmp.replace(path)
+    finally:
+        plt.close(fig)
+    return path
+
+
+def ffmpeg_exe() -> str:
+    """The ffmpeg to write MP4 with: the system's (on PATH), else imageio-ffmpeg's."""
+    found = shutil.which("ffmpeg")
+    if found:
+        return found
+    try:
+        import imageio_ffmpeg
+    except ImportError as exc:  # pragma: no cover - a dependency of the package
+        raise ValueError("MP4 needs ffmpeg: none on PATH and the imageio-ffmpeg package is "
+                         "not installed (pip install imageio-ffmpeg, or write a .gif)") from exc
+    return imageio_ffmpeg.get_ffmpeg_exe()
+
+
+def _figure(run: Run, color_by: str, max_frames: int | None, last_only: bool = False):
+    """The figure, a ``draw(i)`` for frame i and the number of frames."""
     dumps = run.dumps()
     # a final dump at the time of the last periodic one repeats it
     dumps = [d for i, d in enumerate(dumps) if i + 1 == len(dumps)
@@ -117,6 +177,8 @@ def animate(run: Run, path: Path | None = None, *, color_by: str = "pressure",
     if max_frames is not None and len(dumps) > max_frames:
         keep = np.unique(np.round(np.linspace(0, len(dumps) - 1, max_frames)).astype(int))
         dumps = [dumps[i] for i in keep]
+    if last_only:
+        dumps = dumps[-1:]
     frames = [frame_of(parse_dump(p), t) for t, p in dumps]
     topo = run.topology if (run.path / "topology.json").exists() else None
     bubble_ids = ({r.id: r.number for r in topo.bubbles} if topo is not None
@@ -137,9 +199,9 @@ def animate(run: Run, path: Path | None = None, *, color_by: str = "pressure",
     xs = np.concatenate([fr.films[:, :, 0].ravel() for fr in frames if len(fr.films)]
                         or [np.array([0.0, width])])
     x_lo, x_hi = float(xs.min()), float(xs.max())
-    span = x_hi - x_lo + 0.2 * width
-    fig, ax = plt.subplots(figsize=(min(16.0, max(5.0, 2.2 * span / width + 1.5)), 3.0))
-    fig.colorbar(plt.cm.ScalarMappable(norm=norm, cmap=cmap), ax=ax,
+    fig, ax = plt.subplots(figsize=page_figsize(x_lo - 0.1 * width, x_hi + 0.1 * width, width),
+                           layout="constrained")
+    fig.colorbar(plt.cm.ScalarMappable(norm=norm, cmap=cmap), ax=ax, shrink=0.9,
                  label="bubble pressure" if color_by == "pressure" else "number of sides")
     title = _title(run)
     obstacle = run.scene.obstacle
@@ -167,22 +229,7 @@ def animate(run: Run, path: Path | None = None, *, color_by: str = "pressure",
         ax.set_ylabel("y")
         ax.set_title(f"{title}, t = {fr.t:.4g}", fontsize=9)
 
-    writer = (PillowWriter(fps=fps) if fmt == "gif"
-              else FFMpegWriter(fps=fps, codec="libx264", extra_args=["-pix_fmt", "yuv420p"]))
-    tick, close = _progress(len(frames), path.name, progress)
-    tmp = path.with_name(f".{path.stem}.partial{path.suffix}")
-    try:
-        with writer.saving(fig, str(tmp), dpi):
-            for i in range(len(frames)):
-                draw(i)
-                writer.grab_frame()
-                tick()
-        tmp.replace(path)
-    finally:
-        close()
-        plt.close(fig)
-        tmp.unlink(missing_ok=True)
-    return path
+    return fig, draw, len(frames)
 
 
 def _title(run: Run) -> str:
@@ -201,4 +248,4 @@ def _progress(n: int, label: str, on: bool) -> tuple[Callable[[], None], Callabl
     return (lambda: bar.update(1)), bar.close
 
 
-__all__ = ["animate", "frame_of", "body_loops", "Frame", "COLOR_BY"]
+__all__ = ["animate", "still", "ffmpeg_exe", "frame_of", "body_loops", "Frame", "COLOR_BY"]

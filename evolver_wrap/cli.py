@@ -171,7 +171,7 @@ def build_parser() -> argparse.ArgumentParser:
                     "(nearest dumps; default initial and final)")
     pl.set_defaults(func=cmd_plot)
 
-    an = sub.add_parser("animate", help="an animation (GIF, or MP4 with ffmpeg) of a run's "
+    an = sub.add_parser("animate", help="an animation (GIF or MP4) of a run's "
                                          "films from its dumps")
     an.add_argument("run_dir")
     an.add_argument("--out", help="file to write (.gif or .mp4; default RUN_DIR/animation.gif)")

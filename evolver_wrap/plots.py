@@ -18,6 +18,18 @@ from .dump import Dump, film_polylines, parse_dump  # noqa: E402
 from .run import Run  # noqa: E402
 
 
+def page_figsize(x_lo: float, x_hi: float, width: float, *, colorbar: bool = True,
+                 max_width: float = 12.0) -> tuple[float, float]:
+    """A figure size (inches) whose axes have the aspect of the channel piece
+    [x_lo, x_hi] x [-0.05 H, 1.05 H] drawn to scale: 2.4 in high (less for a very long
+    foam, so that the figure stays within ``max_width``), plus room for the labels, the
+    title and the colour bar."""
+    aspect = (x_hi - x_lo) / (1.1 * width)
+    extra_w = 1.9 if colorbar else 0.9
+    ax_h = min(2.4, (max_width - extra_w) / max(aspect, 1e-6))
+    return (ax_h * aspect + extra_w, ax_h + 0.85)
+
+
 def draw_films(ax: plt.Axes, dump: Dump, *, color: str = "k", label: str | None = None,
                shift_x: float = 0.0, lw: float = 1.2) -> None:
     """Draw every film of a dump (edges with film > 0), x shifted by ``shift_x``."""
@@ -158,7 +170,11 @@ def plot_foam(run: Run, path: Path | None = None, t: float | None = None,
     polys = bubble_polygons(dump)
     values = {r.id: float(at.loc[r.number, color_by]) for r in topo.bubbles
               if r.number in at.index}
-    fig, ax = plt.subplots(figsize=(9, 3.6))
+    width = run.scene.channel.width
+    xs = np.concatenate([p[:, 0] for p in polys.values()] or [np.array([0.0, width])])
+    fig, ax = plt.subplots(figsize=page_figsize(float(xs.min()) - 0.05 * width,
+                                                float(xs.max()) + 0.05 * width, width),
+                           layout="constrained")
     cmap = plt.cm.viridis if color_by == "pressure" else plt.cm.tab10
     if values:
         lo, hi = min(values.values()), max(values.values())
@@ -177,7 +193,6 @@ def plot_foam(run: Run, path: Path | None = None, t: float | None = None,
         if r.id in polys:
             ax.fill(polys[r.id][:, 0], polys[r.id][:, 1], color="0.75")
     draw_films(ax, dump, color="k", lw=0.9)
-    width = run.scene.channel.width
     ax.axhline(0, color="0.3", lw=3)
     ax.axhline(width, color="0.3", lw=3)
     ax.set_aspect("equal")
@@ -186,7 +201,6 @@ def plot_foam(run: Run, path: Path | None = None, t: float | None = None,
     ax.set_title(f"{_foam_title(run.scene) if run.scene.kind != 'lens' else 'lens'}, "
                  f"t = {t_dump:.3g}")
     path = path or run.path / f"foam_{color_by}.png"
-    fig.tight_layout()
     fig.savefig(path, dpi=130)
     plt.close(fig)
     return path

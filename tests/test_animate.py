@@ -55,8 +55,36 @@ def test_cli_animates_by_sides_and_refuses_bad_requests(foam_run, tmp_path, caps
     assert main(["animate", str(foam_run.path), "--out", str(tmp_path / "a.avi")]) == 2
     assert ".gif, .mp4" in capsys.readouterr().err
     assert main(["animate", str(tmp_path)]) == 2  # not a run directory
-    if shutil.which("ffmpeg") is None:
-        assert main(["animate", str(foam_run.path), "--out", str(tmp_path / "a.mp4")]) == 2
-        assert "ffmpeg" in capsys.readouterr().err
+
+
+@pytest.mark.evolver
+def test_mp4_is_written_without_a_system_ffmpeg(foam_run, tmp_path, monkeypatch):
+    """With no ffmpeg on PATH the MP4 goes through imageio-ffmpeg's binary: an H.264 file of
+    one frame per dump kept, its frames of even size and without a blank band."""
+    import imageio_ffmpeg
+
+    monkeypatch.setattr(shutil, "which", lambda name, *a, **k: None)
+    out = tmp_path / "a.mp4"
+    assert main(["animate", str(foam_run.path), "--out", str(out), "--quiet",
+                 "--max-frames", "3"]) == 0
+    reader = imageio_ffmpeg.read_frames(str(out))
+    meta = next(reader)
+    frames = [np.frombuffer(f, np.uint8) for f in reader]
+    w, h = meta["size"]
+    assert meta["codec"] == "h264" and len(frames) == 3 and w % 2 == 0 and h % 2 == 0
+    img = frames[-1].reshape(h, w, 3).astype(float)
+    cols = np.nonzero((img < 250).any(axis=(0, 2)))[0]  # columns with anything drawn
+    assert cols[-1] - cols[0] > 0.9 * w  # drawn across the width: no blank third
+
+
+@pytest.mark.evolver
+def test_still_draws_the_last_dump_sized_to_the_foam(foam_run, tmp_path):
+    from evolver_wrap.animate import still
+
+    out = still(foam_run, tmp_path / "s.png")
+    im = np.asarray(Image.open(out).convert("RGB"), dtype=float)
+    h, w, _ = im.shape
+    cols = np.nonzero((im < 250).any(axis=(0, 2)))[0]
+    assert w > h and cols[-1] - cols[0] > 0.9 * w
     with pytest.raises(ValueError, match="color_by"):
         animate(foam_run, color_by="area")
