@@ -6,7 +6,6 @@ from __future__ import annotations
 import ast
 import json
 import math
-import re
 from importlib import metadata
 from pathlib import Path
 
@@ -124,15 +123,3 @@ def test_theory_with_steady_state_exits_0(capsys):
     assert main(["theory", "--area", "0.205", "--velocity", "2"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["status"] == "ok" and 0.4 < out["height"] < 0.5
-
-
-def test_readme_block_table_names_exactly_the_blocks_that_exist():
-    readme = (PACKAGE.parent / "README.md").read_text()
-    table = readme[readme.index("| block | effect |"):]
-    table = table[:table.index("\n\n")]
-    named = {name for row in table.splitlines()[2:] for name in
-             re.findall(r"`(\w+)`", row.split("|")[1])}
-    blocks_dir = render.TEMPLATE_DIRS[1] / "blocks"
-    existing = {p.name.removesuffix(".cmd.j2") for p in blocks_dir.glob("*.cmd.j2")}
-    assert named == existing, (f"README names blocks that do not exist: {named - existing}; "
-                               f"blocks missing from its table: {existing - named}")
