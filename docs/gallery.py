@@ -38,27 +38,26 @@ class Entry:
 
 GALLERY = (
     Entry("lens_dry", "standard_dry.toml",
-          "Dry lens (A_b 0.205) on the lower wall pushed at V_d = 2, at t = 1",
+          "Dry lens (A_b 0.205) on the lower wall pushed at V_d = 2",
           {"numerics.t_max": 1.0}),
     Entry("lens_wet", "standard_wet.toml",
-          "Wet lens: the same with Plateau borders (A_PB/A_b 0.01, contact angle 0.18), "
-          "at t = 1", {"numerics.t_max": 1.0}),
+          "Wet lens: the same with Plateau borders (A_PB/A_b 0.01, contact angle 0.18)", {"numerics.t_max": 1.0}),
     Entry("lens_static_wet", "static_wet.toml",
           "Wet lens at rest (no [drive]: Evolver's minimisation only)"),
     Entry("bamboo_wet", "bamboo_wet.toml",
-          "Wet bamboo train of four bubbles at V_d = 1, t = 0.5", {"numerics.t_max": 0.5}),
+          "Wet bamboo train of four bubbles at V_d = 1 (steady)", {"numerics.t_max": 0.5}),
     Entry("staircase3_t1s", "staircase3_t1s.toml",
           "Three-bubble staircase above its critical velocity (V_d = 10) after its "
-          "interior and wall T1s, t = 0.6", {"numerics.t_max": 0.6}, color_by="n_sides"),
+          "interior and wall T1s", {"numerics.t_max": 0.6}, color_by="n_sides"),
     Entry("polygons_mixed", "polygons_mixed.toml",
           "Twelve bubbles given as polygons, relaxed to equilibrium (static)"),
     Entry("random30_t1s", "random30_t1s.toml",
-          "Random foam of 30 bubbles at V_d = 2 through T1s, t = 1, coloured by number of "
-          "sides", {"numerics.t_max": 1.0}, color_by="n_sides", movie=True),
+          "Random foam of 30 bubbles at V_d = 2, coloured by number of sides (this short "
+          "run is steady before its first T1)", {"numerics.t_max": 1.0}, color_by="n_sides", movie=True),
     Entry("obstacle_symmetric", "obstacle_symmetric.toml",
           "Six bubbles round a fixed disc, at equilibrium (static)"),
     Entry("obstacle_random100", "obstacle_random100.toml",
-          "100 bubbles pushed past a disc at V_d = 1, t = 0.1",
+          "100 bubbles pushed past a disc at V_d = 1 (the start of the flow)",
           {"numerics.t_max": 0.1, "numerics.dump_interval": 0.05}, color_by="n_sides"),
 )
 
