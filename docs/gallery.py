@@ -41,7 +41,8 @@ GALLERY = (
           "Dry lens (A_b 0.205) on the lower wall pushed at V_d = 2",
           {"numerics.t_max": 1.0}),
     Entry("lens_wet", "standard_wet.toml",
-          "Wet lens: the same with Plateau borders (A_PB/A_b 0.01, contact angle 0.18)", {"numerics.t_max": 1.0}),
+          "Wet lens: the same with Plateau borders (A_PB/A_b 0.01, contact angle "
+          "0.18)", {"numerics.t_max": 1.0}),
     Entry("lens_static_wet", "static_wet.toml",
           "Wet lens at rest (no [drive]: Evolver's minimisation only)"),
     Entry("bamboo_wet", "bamboo_wet.toml",
@@ -53,7 +54,8 @@ GALLERY = (
           "Twelve bubbles given as polygons, relaxed to equilibrium (static)"),
     Entry("random30_t1s", "random30_t1s.toml",
           "Random foam of 30 bubbles at V_d = 2, coloured by number of sides (this short "
-          "run is steady before its first T1)", {"numerics.t_max": 1.0}, color_by="n_sides", movie=True),
+          "run is steady before its first T1)", {"numerics.t_max": 1.0}, color_by="n_sides",
+          movie=True),
     Entry("obstacle_symmetric", "obstacle_symmetric.toml",
           "Six bubbles round a fixed disc, at equilibrium (static)"),
     Entry("obstacle_random100", "obstacle_random100.toml",
