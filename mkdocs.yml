@@ -53,6 +53,7 @@ nav:
   - The model and its numerics: numerics.md
   - Sweeps and clusters: sweeps.md
   - Reproducing the paper: reproducing.md
+  - Coarsening: coarsening.md
   - Your own Evolver model: models.md
   - The engine:
       - How the pieces fit: engine.md

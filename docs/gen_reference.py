@@ -25,7 +25,8 @@ ROOT = Path(__file__).resolve().parents[1]
 #: the sections of a scene file, in the order of the page, and their dataclasses' names
 SECTIONS = (("channel", "Channel"), ("lens", "Lens"), ("foam", "Foam"),
             ("obstacle", "Obstacle"), ("drive", "Drive"),
-            ("plateau_borders", "PlateauBorders"), ("numerics", "Numerics"))
+            ("plateau_borders", "PlateauBorders"), ("diffusion", "Diffusion"),
+            ("numerics", "Numerics"))
 SECTION_TEXT = {
     "channel": "The channel: walls at y = 0 and y = H. Lengths are in units of H.",
     "lens": "The lens bubble on the lower wall (a scene with `[lens]` and no `[foam]` is "
@@ -37,6 +38,8 @@ SECTION_TEXT = {
              "(equilibrium only).",
     "plateau_borders": "Liquid at every vertex (a wet foam); omit the section, or "
                        "`area_ratio = 0`, for a dry foam.",
+    "diffusion": "Gas diffusion through the films between bubbles (coarsening, dry foams); "
+                 "with no `[drive]` the foam is stepped at rest (docs: coarsening.md).",
     "numerics": "The numerical protocol. `preset` sets the keys of its table below; keys "
                 "set beside it override the preset's.",
 }
