@@ -82,7 +82,7 @@ def scene_for(case: str, f: float, g: float, series: str) -> Scene:
 
 def film_readings(r: Any, t_first: float) -> tuple[float, float]:
     """(t_cross, t_zero) of the film that is swapped first (the shortest just before)."""
-    films = r.films.set_index("t")
+    films = r.film_lengths()  # index t, one column per film
     before = films.loc[:t_first - 1e-9]
     if before.empty:
         return float("nan"), float("nan")

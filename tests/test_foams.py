@@ -254,7 +254,7 @@ def test_driven_staircase_travels_steadily(tmp_path):
     assert s["status"] == "steady", s["reason"]
     assert abs(s["bubble_velocity"] - 1.0) < 1e-3
     assert s["area_drift_max"] < 1e-5
-    shortest = r.films.drop(columns="t").iloc[-1].min()
+    shortest = r.film_lengths().iloc[-1].min()
     assert shortest > 0.1  # every film keeps a finite length
 
 
@@ -382,9 +382,11 @@ def test_foam_run_resumes_and_warm_starts_with_its_bubble_tables(tmp_path):
     a, b = whole.bubbles, resumed.bubbles
     assert len(a) == len(b) and a["t"].is_monotonic_increasing
     assert np.allclose(a.to_numpy(float), b.to_numpy(float), rtol=1e-12, atol=1e-14)
-    assert list(resumed.films.columns) == ["t", "driving|bubble_1", "bubble_1|bubble_2",
-                                           "bubble_2|downstream"]
+    assert list(resumed.films.columns) == ["t", "film", "length"]  # long form
+    assert list(resumed.film_lengths().columns) == ["driving|bubble_1", "bubble_1|bubble_2",
+                                                    "bubble_2|downstream"]
     assert len(resumed.films) == len(whole.films)
+    assert np.allclose(resumed.films["length"], whole.films["length"], rtol=1e-12)
     warm = run(scene.with_overrides({"drive.velocity": 1.5, "numerics.t_max": 0.1}),
                tmp_path / "warm", progress=False, warm_start=tmp_path / "whole")
     assert warm.topology == whole.topology

@@ -216,10 +216,12 @@ def _wall_t1_block() -> str:
     (globals.cmd's T1 state and the per-film arrays), for the fixtures' three regions."""
     from types import SimpleNamespace
 
+    from evolver_wrap.boundaries import VK, Constraints, channel_boundaries
     from evolver_wrap.render import environment
 
     block = environment().get_template("blocks/wall_t1.cmd.j2").render(
-        topology=SimpleNamespace(corners=[]), lens=None, numerics=None, obstacle=None)
+        topology=SimpleNamespace(corners=[]), lens=None, numerics=None, obstacle=None,
+        vk=VK, con=Constraints(channel_boundaries(False)))
     arrays = "\n".join(f"define {a} {t}[2]" for a, t in (
         ("film_left", "integer"), ("film_right", "integer"), ("film_tension", "real"),
         ("film_dp", "real"), ("film_w", "real"), ("film_k", "real"), ("film_len", "real"),

@@ -192,7 +192,7 @@ def test_a_short_film_that_is_not_vanishing_is_not_swapped(foam_run, foam_run_de
     t1 = _t1(foam_run_default_rule)
     assert list(t1["t"]) == list(forced["t"].iloc[:2])
     assert all(set(r.split("|")) != pair for r in t1["regions_before"])
-    length = foam_run_default_rule.films.set_index("t")[SLOW_FILM]
+    length = foam_run_default_rule.film_lengths()[SLOW_FILM]
     assert 0.004 < length.iloc[-1] < 0.0105  # short (below t1_length), resolved, not gone
     t_last, last = foam_run_default_rule.dumps()[-1]
     assert t_last == pytest.approx(0.6)
