@@ -56,7 +56,25 @@ def _cells(centres: np.ndarray, length: float, width: float,
     mirroring), each an (n, 2) array of its corners, counter-clockwise; weights 0 give the
     Voronoi cells. A cell is the set of points x with |x - c_i|^2 - w_i smallest; its
     corners are the duals of the lower convex hull of the lifted centres
-    (c_i, |c_i|^2 - w_i)."""
+    (c_i, |c_i|^2 - w_i). With an obstacle ``disc`` each cell is clipped by it. Raises
+    ValueError for a cell that vanished or that the disc cannot clip (see :func:`clip`)."""
+    out = []
+    for i, c in enumerate(_power_cells(centres, length, width, weights)):
+        if c is None:
+            raise ValueError(f"bubble {i + 1} has no cell (weights too uneven)")
+        if disc is not None:
+            try:
+                c = clip(c, disc)
+            except ValueError as exc:
+                raise ValueError(f"bubble {i + 1}: {exc}") from exc
+        out.append(c)
+    return out
+
+
+def _power_cells(centres: np.ndarray, length: float, width: float,
+                 weights: np.ndarray | None = None) -> list[np.ndarray | None]:
+    """The power cells of :func:`_cells`, not clipped by an obstacle; None for a cell that
+    vanished (fewer than three corners: its weight too small beside its neighbours')."""
     from scipy.spatial import ConvexHull
 
     n = len(centres)
@@ -79,21 +97,16 @@ def _cells(centres: np.ndarray, length: float, width: float,
         for i in simplex:
             if i < n:
                 corners[i].append(corner)
-    out = []
+    out: list[np.ndarray | None] = []
     for i in range(n):
         if len(corners[i]) < 3:
-            raise ValueError(f"bubble {i + 1} has no cell (weights too uneven)")
+            out.append(None)
+            continue
         c = np.unique(np.round(np.array(corners[i]), 12), axis=0)
         c[:, 0] = np.clip(c[:, 0], 0.0, length)
         c[:, 1] = np.clip(c[:, 1], 0.0, width)
         mid = c.mean(axis=0)
-        c = c[np.argsort(np.arctan2(c[:, 1] - mid[1], c[:, 0] - mid[0]))]
-        if disc is not None:
-            try:
-                c = clip(c, disc)
-            except ValueError as exc:
-                raise ValueError(f"bubble {i + 1}: {exc}") from exc
-        out.append(c)
+        out.append(c[np.argsort(np.arctan2(c[:, 1] - mid[1], c[:, 0] - mid[0]))])
     return out
 
 
@@ -299,27 +312,161 @@ def shortest_side(cells: list[np.ndarray]) -> float:
     return min(float(np.min(np.hypot(*(np.roll(c, -1, axis=0) - c).T))) for c in cells)
 
 
+def _relaxed(n: int, length: float, width: float, seed: int, polydispersity: float,
+             disc: Disc | None) -> tuple[np.ndarray, np.ndarray]:
+    """The centres and power weights of :func:`random_cells`'s iteration (the same draws
+    and steps), carried through where a cell vanishes or the obstacle cannot clip it (such
+    a cell's centroid and area are taken unclipped; a vanished one keeps its centre and
+    counts no area), for :func:`mended_cells` to mend."""
+    rng = np.random.default_rng(seed)
+    centres = rng.uniform([0.0, 0.0], [length, width], size=(n, 2))
+    total = length * width - (0.0 if disc is None else math.pi * disc.r**2)
+    targets = _lognormal_areas(n, total, polydispersity, seed)
+    centres = _outside(centres, disc)
+    weights = np.zeros(n)
+    step = 0.5 / 3.0
+
+    def measure(cs: list[np.ndarray | None], c0: np.ndarray
+                ) -> tuple[np.ndarray, np.ndarray]:
+        areas, mids = np.zeros(n), c0.copy()
+        for i, c in enumerate(cs):
+            if c is None:
+                continue
+            if disc is not None:
+                try:
+                    areas[i] = exact_area(clip(c, disc), disc, width)
+                    mids[i] = _area_centroid(clip(c, disc))[1]
+                    continue
+                except ValueError:
+                    pass
+            areas[i], mids[i] = _area_centroid(c)
+        return areas, mids
+
+    for it in range(LLOYD_ITERATIONS):
+        cells = _power_cells(centres, length, width, weights)
+        if targets is not None and it >= LLOYD_ITERATIONS // 3:
+            for _ in range(WEIGHT_ITERATIONS):
+                areas = measure(cells, centres)[0]
+                trial = weights + step * (targets - areas)
+                trial_cells = _power_cells(centres, length, width, trial - trial.mean())
+                if any(c is None for c in trial_cells):
+                    step *= 0.5
+                    continue
+                cells, weights = trial_cells, trial - trial.mean()
+        centres = _outside(measure(cells, centres)[1], disc)
+    return centres, weights
+
+
+#: Starts :func:`mended_cells` tries (each mended from a random move of every centre of
+#: the last) before it gives up.
+MEND_STARTS = 3
+
+
+def mended_cells(n: int, length: float, width: float, seed: int, polydispersity: float,
+                 disc: Disc | None, shortest: float) -> list[np.ndarray]:
+    """The cells of a seeded foam with no defect (:mod:`.mending`): the relaxed power
+    cells, their centres moved locally until no film is shorter than ``shortest`` and the
+    obstacle clips every cell it meets into one piece; upstream first. Raises
+    :class:`Unbuildable` with the defect that stayed."""
+    from .mending import mend
+
+    centres, weights = _relaxed(n, length, width, seed, polydispersity, disc)
+    rng = np.random.default_rng([seed, 2])
+    size = math.sqrt(length * width / n)  # about a bubble's diameter
+
+    def cells_of(c: np.ndarray, w: np.ndarray) -> list[np.ndarray | None]:
+        return _power_cells(_outside(c, disc), length, width, w - w.mean())
+
+    for attempt in range(MEND_STARTS):
+        if attempt:
+            centres = centres + rng.normal(0.0, 0.1 * size, size=centres.shape)
+        centres, weights, found = mend(centres, weights, cells_of, length, width, shortest,
+                                       disc, rng, RANDOM_MOVE_SIZE * size)
+        if not found.defects:
+            cells = [c for c in found.cells if c is not None]
+            return sorted(cells, key=lambda c: _area_centroid(c)[1][0])
+    raise Unbuildable(found.defects[0].kind, found.defects[0].describe(shortest))
+
+
+#: Size of the mending's random moves, in units of the mean bubble diameter.
+RANDOM_MOVE_SIZE = 0.25
+
+
+class Unbuildable(ValueError):
+    """No start free of defects was found: ``kind`` of the defect that stayed (see
+    :class:`.mending.Defect`), ``text`` its description."""
+
+    def __init__(self, kind: str, text: str) -> None:
+        super().__init__(text)
+        self.kind, self.text = kind, text
+
+
+def _first_start(f: object, length: float, width: float, shortest: float,
+                 disc: Disc | None) -> list[list[Point]] | None:
+    """The start as random foams were first built (:func:`random_cells`, the T1s of
+    :func:`remove_short_films`), or None where that fails: kept so that every seed that
+    built then builds the same foam now."""
+    try:
+        cells = random_cells(f.bubbles, length, width, f.seed, f.polydispersity, disc)
+        polys = [[(float(x), float(y)) for x, y in c] for c in cells]
+        polys = remove_short_films(polys, length, width, shortest, disc)
+    except Exception:  # noqa: BLE001 - any failure of that surgery: mend instead
+        return None
+    return None if start_defects(polys, length, width, shortest) else polys
+
+
+def _refusal(scene: Scene, exc: Unbuildable, shortest: float) -> str:
+    """Why a random foam cannot be built, in the scene's keys and their ranges."""
+    from ..scene import RANDOM_MEAN_AREA, RANDOM_POLYDISPERSITY, random_length
+
+    f, h = scene.foam, scene.channel.width
+    seg = scene.numerics.segment_max
+    if exc.kind == "short":
+        lo, hi = RANDOM_MEAN_AREA
+        return (f"foam.length: the random start of seed {f.seed} keeps {exc.text} "
+                f"(3 numerics.segment_max = {shortest:.3g}): its bubbles (mean area "
+                f"{random_length(f, h) * h / f.bubbles:.3g}, foam.polydispersity "
+                f"{f.polydispersity:g}) are too small for this mesh; make them larger "
+                f"(foam.length up to {hi * h * f.bubbles:g} for {f.bubbles} bubbles), less "
+                f"polydisperse (foam.polydispersity in [{RANDOM_POLYDISPERSITY[0]:g}, "
+                f"{f.polydispersity:g})) or the mesh finer (numerics.segment_max < {seg:g})")
+    ob = scene.obstacle
+    assert ob is not None
+    top = min(ob.y, h - ob.y) - 0.05 * h
+    return (f"obstacle.radius: the random start of seed {f.seed} cannot be built round the "
+            f"obstacle ({exc.text}); change obstacle.radius (allowed in "
+            f"[{shortest / 2:.3g}, {top:.3g}] here) or foam.bubbles")
+
+
 def build(scene: Scene) -> tuple[Topology, Mesh]:
+    """A random foam's topology and mesh. The seed's start as first built where that is
+    sound; else the same seed's cells mended (:func:`mended_cells`). Refused (SceneError
+    naming the key) only where no sound start is found."""
     from ..scene import SceneError, random_length
 
     f, width = scene.foam, scene.channel.width
     length = random_length(f, width)
     disc = disc_of(scene)
-    try:
-        cells = random_cells(f.bubbles, length, width, f.seed, f.polydispersity, disc)
-    except ValueError as exc:
-        raise SceneError(f"obstacle: the foam of seed {f.seed} cannot be built round it "
-                         f"({exc}): change obstacle.radius or foam.bubbles") from exc
-    polys: list[list[Point]] = [[(float(x), float(y)) for x, y in c] for c in cells]
     shortest = SHORTEST_FILM_SEGMENTS * scene.numerics.segment_max
+    if disc is not None and disc.r < shortest / 2:
+        raise SceneError(f"obstacle.radius = {disc.r:g} is too small for this mesh: allowed "
+                         f">= {shortest / 2:.3g}, so that the obstacle is at least as wide "
+                         f"as the shortest film of the start (3 numerics.segment_max = "
+                         f"{shortest:.3g})")
+    polys = _first_start(f, length, width, shortest, disc)
+    if polys is not None:
+        try:
+            return build_polygons(scene, polys, "random")
+        except SceneError:
+            pass  # the first start's graph is unsound: mend it
     try:
-        polys = remove_short_films(polys, length, width, shortest, disc)
-    except ValueError as exc:
-        raise SceneError(f"foam.seed: the Voronoi start of seed {f.seed} cannot be made "
-                         f"free of films shorter than {shortest:.3g} ({exc}): choose another "
-                         "seed") from exc
+        cells = mended_cells(f.bubbles, length, width, f.seed, f.polydispersity, disc,
+                             shortest)
+    except Unbuildable as exc:
+        raise SceneError(_refusal(scene, exc, shortest)) from None
+    polys = [[(float(x), float(y)) for x, y in c] for c in cells]
     defects = start_defects(polys, length, width, shortest)
-    if defects:
+    if defects:  # not expected of mended cells: refuse rather than hand Evolver a bad start
         raise SceneError(f"foam.seed: the start of seed {f.seed} is unfit for Evolver "
                          f"({'; '.join(defects[:3])}): choose another seed")
     return build_polygons(scene, polys, "random")
