@@ -9,10 +9,13 @@ named by a :class:`Defect`:
 
 * ``short``: a film (a side two cells share, or a cell's side on the upstream or the
   downstream boundary x = 0, x = length) shorter than ``shortest``, or an arc of the
-  obstacle whose chord is (two films meeting it that close);
+  obstacle whose chord is (two films meeting it that close), or a cell touching a wall, a
+  boundary or the obstacle at one point (two films ending at one contact);
 * ``cut``: the obstacle cuts a cell in two (it spans the cell, wall to wall of it);
 * ``hole``: the obstacle lies inside one cell (no film would meet it);
 * ``inside``: a cell lies inside the obstacle;
+* ``crossed``: a film crosses the obstacle (the two cells on it would share one chord,
+  which cannot say which of them has which arc);
 * ``vanished``: a cell has no area (its power weight too small beside its neighbours').
 
 The start stays a power diagram throughout: its cells are convex, tile the rectangle, and
@@ -21,9 +24,9 @@ so no polygon surgery is needed. :func:`mend` removes the defects one at a time,
 first: for each it tries a few deterministic moves of the centres involved (for a short
 film between A and B with C and D at its ends: A and B towards the film, which lengthens
 it, or C and D towards it, which swaps it for a film between C and D; for an obstacle
-inside one cell: the cell's centre moved out until the obstacle's centre lies on the film
-to the next cell; for a cut cell: the cell's centre, or its neighbours', moved along the
-line from the obstacle) and keeps the best one if it leaves the start better, else a
+inside one cell or a film across it: the nearest other centres moved towards the
+obstacle, so that a junction falls inside it; for a cut cell: the cell's centre moved
+away from the obstacle, or its neighbours' towards it) and keeps the best one if it leaves the start better, else a
 random move of the same centres drawn from a generator seeded by the foam's seed. The
 result depends on the seed only.
 """
@@ -52,7 +55,7 @@ CENTRE_MARGIN = 1e-3
 #: Corners closer than this (units of H) are one point when films are matched.
 MATCH = 1e-9
 #: Defect kinds that leave no start at all (counted before the short films).
-STRUCTURAL = ("vanished", "inside", "hole", "cut")
+STRUCTURAL = ("vanished", "inside", "hole", "cut", "crossed")
 
 
 @dataclass(frozen=True)
@@ -78,7 +81,9 @@ class Defect:
         return {"vanished": f"bubble {k} has no area",
                 "inside": f"bubble {k} lies inside the obstacle",
                 "hole": "the obstacle lies inside one bubble (no film would meet it)",
-                "cut": f"the obstacle cuts bubble {k} in two"}[self.kind]
+                "cut": f"the obstacle cuts bubble {k} in two",
+                "crossed": f"the film between bubbles {k} and {self.cells[1] + 1} crosses "
+                           "the obstacle"}[self.kind]
 
 
 @dataclass
@@ -133,18 +138,28 @@ def survey(power: list[np.ndarray | None], length: float, width: float, shortest
     sides: dict[frozenset[tuple[int, int]], list[tuple[int, Point, Point]]] = {}
     at: dict[tuple[int, int], set[int]] = {}
     arcs: list[tuple[int, Point, Point]] = []
+    point: dict[tuple[int, int], Point] = {}
     for i, c in enumerate(cells):
         if c is None:
             continue
         pts = [(float(x), float(y)) for x, y in c]
         for a, b in zip(pts, pts[1:] + pts[:1], strict=True):
             at.setdefault(_key(a), set()).add(i)
+            point[_key(a)] = a
             if a[1] == b[1] and a[1] in (0.0, width):
                 continue  # a wall piece
             if disc is not None and disc.on(a, width) and disc.on(b, width):
                 arcs.append((i, a, b))  # an arc of the obstacle (as its chord)
                 continue
             sides.setdefault(frozenset((_key(a), _key(b))), []).append((i, a, b))
+    chords: dict[frozenset[tuple[int, int]], list[int]] = {}
+    for i, a, b in arcs:
+        chords.setdefault(frozenset((_key(a), _key(b))), []).append(i)
+    for (i, a, b), owners in zip(arcs, (chords[frozenset((_key(a), _key(b)))] for _, a, b
+                                        in arcs), strict=True):
+        if len(owners) > 1 and i == owners[0]:  # a straight film across the obstacle
+            mid = (0.5 * (a[0] + b[0]), 0.5 * (a[1] + b[1]))
+            defects.append(Defect("crossed", tuple(owners), mid))
     short = []
     for owners in [*sides.values(), *([a] for a in arcs)]:
         i, a, b = owners[0]
@@ -158,6 +173,15 @@ def survey(power: list[np.ndarray | None], length: float, width: float, shortest
             ends = sorted((at.get(_key(a), set()) | at.get(_key(b), set())) - set(own))
             mid = (0.5 * (a[0] + b[0]), 0.5 * (a[1] + b[1]))
             short.append(Defect("short", own + tuple(ends), mid, d, len(own)))
+    # a cell touching a wall, a boundary or the obstacle at one point only: two films end
+    # at one contact there (a film of no length between the cells beside it)
+    for k, owners_at in at.items():
+        p = point[k]
+        edge = (p[1] in (0.0, width) or p[0] in (0.0, length)
+                or (disc is not None and disc.on(p, width)))
+        corner = p[0] in (0.0, length) and p[1] in (0.0, width)
+        if edge and len(owners_at) >= 3 and not corner:
+            short.append(Defect("short", tuple(sorted(owners_at)), p, 0.0, len(owners_at)))
     defects += sorted(short, key=lambda d: d.length)
     return Survey(cells, defects)
 
@@ -199,16 +223,15 @@ def _moves(d: Defect, centres: np.ndarray, weights: np.ndarray, disc: Disc | Non
         return out
     assert disc is not None
     o = (disc.x, disc.y)
-    power = ((centres - o) ** 2).sum(axis=1) - weights  # power distances of the disc centre
     rho = float(np.hypot(*(centres[i] - o)))
-    if d.kind == "hole":  # the disc centre on the film between i and its next neighbour
-        for j in [int(k) for k in np.argsort(power) if k != i][:3]:
-            t2 = power[j] + weights[i]
-            if t2 > 0:
-                out.append((_radial(centres, i, o, math.sqrt(t2)), weights))
-            t2 = power[i] + weights[j]
-            if t2 > 0:
-                out.append((_radial(centres, j, o, math.sqrt(t2)), weights))
+    if d.kind in ("hole", "crossed"):  # a junction into the disc: a neighbour closer
+        near = [int(k) for k in np.argsort(np.hypot(*(centres - o).T))
+                if k not in d.cells][:3]
+        for j in near:
+            for f in (0.3, 0.6):
+                out.append((_towards(centres, (j,), o, f), weights))
+        for j in d.cells:
+            out.append((_towards(centres, (j,), o, 0.3), weights))
     elif d.kind == "cut":
         for s in (1.3, 1.7, 2.2):
             out.append((_radial(centres, i, o, s * max(rho, disc.r)), weights))
