@@ -1,4 +1,4 @@
-"""Command-line interface: ``evolver-wrap run|plot|theory|validate ...``."""
+"""Command-line interface: ``evolver-wrap run|render|plot|theory|validate ...``."""
 
 from __future__ import annotations
 
@@ -32,6 +32,17 @@ def cmd_run(args: argparse.Namespace) -> int:
     print_json({k: s.get(k) for k in keys})
     _say(args, f"run directory: {out}")
     return 0 if s.get("status") != "failed" else 1
+
+
+def cmd_render(args: argparse.Namespace) -> int:
+    from .render import DATAFILE, SCRIPT, TOPOLOGY_FILE, render
+
+    scene = load_scene(args.scene, args.set)
+    out = Path(args.out)
+    render(scene).write(out)  # the builder's checks: a SceneError as a run would give
+    for name in (DATAFILE, SCRIPT, TOPOLOGY_FILE):
+        print(f"wrote {out / name}")
+    return 0
 
 
 def cmd_plot(args: argparse.Namespace) -> int:
@@ -137,6 +148,14 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--no-plot", action="store_true", help="do not write the PNG pictures")
     r.add_argument("--quiet", action="store_true", help="no progress bar or messages")
     r.set_defaults(func=cmd_run)
+
+    rn = sub.add_parser("render", help="write a scene's datafile, command script and "
+                                       "topology.json without running Evolver")
+    rn.add_argument("scene", nargs="?", help="scene TOML file (default scene if omitted)")
+    rn.add_argument("--out", required=True, help="directory to write them to")
+    rn.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
+                    help="override a scene value, e.g. --set foam.seed=3")
+    rn.set_defaults(func=cmd_render)
 
     pl = sub.add_parser("plot", help="draw a run's films and time series (PNG in the run dir)")
     pl.add_argument("run_dir")

@@ -26,9 +26,9 @@ film between A and B with C and D at its ends: A and B towards the film, which l
 it, or C and D towards it, which swaps it for a film between C and D; for an obstacle
 inside one cell or a film across it: the nearest other centres moved towards the
 obstacle, so that a junction falls inside it; for a cut cell: the cell's centre moved
-away from the obstacle, or its neighbours' towards it) and keeps the best one if it leaves the start better, else a
-random move of the same centres drawn from a generator seeded by the foam's seed. The
-result depends on the seed only.
+away from the obstacle, or its neighbours' towards it) and keeps the best one if it
+leaves the start better, else a random move of the same centres drawn from a generator
+seeded by the foam's seed. The result depends on the seed only.
 """
 
 from __future__ import annotations

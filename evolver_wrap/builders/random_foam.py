@@ -438,6 +438,35 @@ def _refusal(scene: Scene, exc: Unbuildable, shortest: float) -> str:
             f"[{shortest / 2:.3g}, {top:.3g}] here) or foam.bubbles")
 
 
+#: Side of a regular hexagon of unit area: a bubble of area A has films of about this
+#: times sqrt(A).
+HEXAGON_SIDE = math.sqrt(2 / (3 * math.sqrt(3)))
+
+
+def _check_fits(scene: Scene, length: float, shortest: float, disc: Disc | None) -> None:
+    """Refuse (naming the key and its range) a foam that no start can fit to the mesh: an
+    obstacle narrower than the shortest film, or bubbles whose mean film (a hexagon's
+    side) is shorter than it."""
+    from ..scene import SceneError
+
+    f, h = scene.foam, scene.channel.width
+    if disc is not None and disc.r < shortest / 2:
+        raise SceneError(f"obstacle.radius = {disc.r:g} is too small for this mesh: allowed "
+                         f">= {shortest / 2:.3g}, so that the obstacle is at least as wide "
+                         f"as the shortest film of the start (3 numerics.segment_max = "
+                         f"{shortest:.3g})")
+    hole = 0.0 if disc is None else math.pi * disc.r**2
+    mean = (length * h - hole) / f.bubbles
+    if HEXAGON_SIDE * math.sqrt(mean) < shortest:
+        need = (f.bubbles * (shortest / HEXAGON_SIDE) ** 2 + hole) / h
+        raise SceneError(
+            f"foam.length = {length:g} is too short for this mesh: {f.bubbles} bubbles of "
+            f"mean area {mean:.3g} have films of about {HEXAGON_SIDE * math.sqrt(mean):.3g}, "
+            f"below the shortest the start allows (3 numerics.segment_max = {shortest:.3g});"
+            f" allowed foam.length >= {need:.3g} for {f.bubbles} bubbles (or a smaller "
+            "numerics.segment_max)")
+
+
 def build(scene: Scene) -> tuple[Topology, Mesh]:
     """A random foam's topology and mesh. The seed's start as first built where that is
     sound; else the same seed's cells mended (:func:`mended_cells`). Refused (SceneError
@@ -448,11 +477,7 @@ def build(scene: Scene) -> tuple[Topology, Mesh]:
     length = random_length(f, width)
     disc = disc_of(scene)
     shortest = SHORTEST_FILM_SEGMENTS * scene.numerics.segment_max
-    if disc is not None and disc.r < shortest / 2:
-        raise SceneError(f"obstacle.radius = {disc.r:g} is too small for this mesh: allowed "
-                         f">= {shortest / 2:.3g}, so that the obstacle is at least as wide "
-                         f"as the shortest film of the start (3 numerics.segment_max = "
-                         f"{shortest:.3g})")
+    _check_fits(scene, length, shortest, disc)
     polys = _first_start(f, length, width, shortest, disc)
     if polys is not None:
         try:
