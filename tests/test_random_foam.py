@@ -129,5 +129,7 @@ def test_an_unsound_start_is_refused_before_evolver(monkeypatch):
               [(1.0, 0.5), (1.0, 1.0), (0.5, 1.0), (0.5, 0.55)]]
     assert any("a film of length" in d for d in start_defects(halves, 1.0, 1.0, 0.1))
     monkeypatch.setattr(random_foam, "remove_short_films", lambda *a: [bow_tie])
+    # an unsound first start is mended (tests/test_seeds.py); a mended one still checked
+    monkeypatch.setattr(random_foam, "mended_cells", lambda *a: [np.array(bow_tie)])
     with pytest.raises(SceneError, match=r"foam\.seed.*unfit for Evolver"):
         build(random_scene(bubbles=25, seed=1, polydispersity=0.2))
