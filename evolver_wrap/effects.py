@@ -15,7 +15,13 @@ Hook points (each a list of procedures, called in ``order``):
 * ``area_rates``: each step, before the pressure solve: the imposed dA/dt of every region.
 * ``after_move``: each step, after the films moved: corners placed by their rules, the
   sweep those moves leave for the next step.
-* ``topology_change``: each step, last: T1s (and, later, T2s, border merges).
+* ``before_move``, ``check_step``: each step, around the move (area rates, pressure solve,
+  film moves, ``after_move``): a procedure at ``check_step`` may reject the move (it puts
+  back what ``before_move`` kept and sets ``step_ok := 0``), and the move is taken again;
+  the stepper renders this loop only where some effect fills ``check_step`` (the adaptive
+  step).
+* ``topology_change``: each step, after the move is accepted: T1s.
+* ``after_step``: each step, last, with the clock advanced: the next step's size.
 * ``stop``: after each report: the stop tests (guards, detachment, steady state). The first
   always runs; the others run while the run goes on (``status_code == 0``).
 
@@ -37,7 +43,8 @@ if TYPE_CHECKING:
     from .scene import Scene
     from .topology import Topology
 
-HOOKS = ("measure", "area_rates", "after_move", "topology_change", "stop")
+HOOKS = ("measure", "before_move", "area_rates", "after_move", "check_step",
+         "topology_change", "after_step", "stop")
 
 Need = Callable[["Scene", "Topology"], bool]
 
@@ -165,6 +172,11 @@ EFFECTS: tuple[Effect, ...] = (
     Effect("t1", "interior T1s and the T1 bookkeeping",
            needed=lambda s, t: rearranges(s), globals=True,
            hooks=(Hook("topology_change", "check_t1"),), after_run=_t1_log),
+    Effect("adaptive", "the error-controlled time step (numerics.dt_tolerance > 0)",
+           needed=_dynamic(lambda s, t: s.numerics.dt_tolerance > 0), globals=True,
+           hooks=(Hook("before_move", "adapt_save"), Hook("area_rates", "adapt_rates", 0),
+                  Hook("area_rates", "adapt_carry", 90), Hook("check_step", "adapt_check"),
+                  Hook("after_step", "adapt_next"))),
     Effect("stepper", "the time loop: calls the hooks", needed=stepped),
 )
 
@@ -188,8 +200,9 @@ class Selection:
     @property
     def hooks(self) -> dict[str, list[str]]:
         out: dict[str, list[str]] = {p: [] for p in HOOKS}
-        placed = sorted((h.order, i, h) for i, e in enumerate(self.effects) for h in e.hooks)
-        for _, _, h in placed:
+        placed = sorted(((h.order, i, j), h) for i, e in enumerate(self.effects)
+                        for j, h in enumerate(e.hooks))
+        for _, h in placed:
             out[h.point].append(h.procedure)
         return out
 

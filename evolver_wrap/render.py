@@ -24,7 +24,7 @@ from .effects import select
 from .geometry import Mesh
 from .kinds import kinds_that
 from .rundir import DATAFILE, SCRIPT, TOPOLOGY_FILE, WARM_DATAFILE
-from .scene import Scene, border_segment_scale
+from .scene import BORDER_MESH_DT_COEFF, Scene, border_segment_scale
 from .topology import Topology
 from .version import __version__
 
@@ -100,9 +100,12 @@ def build_mesh(scene: Scene) -> Mesh:
     return build(scene)[1]
 
 
-def report_columns(topo: Topology) -> list[tuple[str, str, str]]:
-    """Time-series columns: (name, printf format, Evolver expression)."""
+def report_columns(topo: Topology, adaptive: bool = False) -> list[tuple[str, str, str]]:
+    """Time-series columns: (name, printf format, Evolver expression); an adaptive step's
+    runs also record the step just taken (``dt``)."""
     cols = [("t", "%.10g", "t_now")]
+    if adaptive:
+        cols.append(("dt", "%.6g", "dt_last"))
     cols += [(o.name, o.fmt, o.expr) for o in topo.observables if o.column]
     cols += [
         ("n_vertices", "%d", "vertex_count"),
@@ -111,6 +114,16 @@ def report_columns(topo: Topology) -> list[tuple[str, str, str]]:
         ("n_regrid", "%d", "n_regrid"),
     ]
     return cols
+
+
+def dt_ceiling(scene: Scene) -> float:
+    """The largest step the adaptive step may take: 16 x the starting dt, and the border
+    mesh's stability limit where its segments are scaled down (scene.BORDER_MESH_DT_COEFF)."""
+    top = 16 * scene.numerics.dt
+    scale = border_segment_scale(scene)
+    if scale < 1:
+        top = min(top, BORDER_MESH_DT_COEFF * (scene.numerics.segment_min * scale) ** 2)
+    return top
 
 
 def render(scene: Scene) -> Rendered:
@@ -139,7 +152,8 @@ def render(scene: Scene) -> Rendered:
         "vk": VK,  # vertex kinds and constraint ids by name (boundaries.py)
         "con": Constraints(topo.boundaries),
         "boundaries": topo.boundaries,
-        "report_columns": report_columns(topo),
+        "report_columns": report_columns(topo, "adaptive" in effects.blocks),
+        "dt_ceiling": dt_ceiling(scene),
         "drive_region": topo.driving.id,
         "lens": topo.lens,
         "dynamic": scene.dynamic,

@@ -313,6 +313,9 @@ class Numerics:
     #: detached) or "continue" (dry only: the spanning film leaves the lens behind by a wall
     #: T1 and the run goes on; t_detached is still recorded)
     on_detach: str = "stop"
+    #: the local error allowed per step (a length, in units of H): > 0 makes the step
+    #: adaptive (error-controlled, from ``dt``; docs/adaptive.md), 0 keeps ``dt`` fixed
+    dt_tolerance: float = 0.0
     #: the named protocol the values above started from (see PRESETS); keys set beside it
     #: in a scene file override the preset's
     preset: str = "fast"
@@ -400,6 +403,8 @@ class Scene:
             del d["numerics"]["on_detach"]
         if self.numerics.t1_horizon == 0:  # the default: every older scene's hash kept
             del d["numerics"]["t1_horizon"]
+        if self.numerics.dt_tolerance == 0:  # likewise (a fixed step)
+            del d["numerics"]["dt_tolerance"]
         if self.obstacle is not None:  # absent from every scene without one (hash unchanged)
             d["obstacle"] = dataclasses.asdict(self.obstacle)
         if self.diffusion is not None:  # likewise
@@ -698,6 +703,14 @@ class Scene:
                f"in [0, {0.1 * h:g}] (0 = segment_max)")
         _check("numerics.t1_horizon", n.t1_horizon, 0 <= n.t1_horizon < math.inf,
                "finite and >= 0 (0 = mean bubble diameter / V_d)")
+        _check("numerics.dt_tolerance", n.dt_tolerance,
+               n.dt_tolerance == 0 or 1e-6 <= n.dt_tolerance <= 1e-3,
+               "0 (a fixed step dt) or in [1e-6, 1e-3] (the RMS local error per step, in "
+               "units of H; below 1e-6 it is the mesh's jitter that is controlled)")
+        if n.dt_tolerance > 0 and n.method != "implicit":
+            raise SceneError(f"numerics.dt_tolerance = {n.dt_tolerance:g}: the adaptive step "
+                             "is for numerics.method = 'implicit' (the explicit step is held "
+                             "at its stability limit); set dt_tolerance = 0")
 
 
 def random_length(foam: Foam, width: float) -> float:

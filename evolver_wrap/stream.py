@@ -36,6 +36,7 @@ class OutputStream:
         self.status = "failed"
         self.reason = "no STATUS line from Evolver"
         self.steps = 0
+        self.steps_rejected = 0
         self.windows: list[dict[str, Any]] = []
         self.t = 0.0
         self.t_max = t_max
@@ -100,7 +101,7 @@ class OutputStream:
             self.windows.append({"t": rec["t"], **means, "changes": changes})
 
     def _on_steps(self, rec: protocol.Record) -> None:
-        self.steps = rec["steps"]
+        self.steps, self.steps_rejected = rec["steps"], rec["rejected"]
 
     def _on_detach(self, rec: protocol.Record) -> None:
         self.detach = dict(rec.values)
