@@ -50,7 +50,9 @@ nav:
       - Scene kinds: foams.md
       - Scene reference: reference/scene.md
       - Gallery: gallery.md
-  - The model and its numerics: numerics.md
+  - The model and its numerics:
+      - numerics.md
+      - The adaptive time step: adaptive.md
   - Sweeps and clusters: sweeps.md
   - Reproducing the paper: reproducing.md
   - Coarsening: coarsening.md

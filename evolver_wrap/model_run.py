@@ -20,10 +20,8 @@ its last step dump with :func:`resume_model` (``evolver-wrap resume RUN_DIR``).
 
 from __future__ import annotations
 
-import datetime as _dt
 import math
 import os
-import subprocess
 import sys
 from pathlib import Path
 from typing import Any
@@ -56,6 +54,7 @@ from .ownership import (
     RunLock,
     interrupting_signals,
 )
+from .provenance import provenance
 from .rundir import (
     DUMP_DIR,
     LOG_FILE,
@@ -66,7 +65,7 @@ from .rundir import (
     prepare_directory,
     read_timeseries,
 )
-from .version import __version__
+from .timestamps import now
 
 MODEL_FILE = "model.toml"
 SOURCE_DIR = "source"
@@ -85,20 +84,6 @@ class ModelRun(Run):
 def is_model_run(path: str | Path) -> bool:
     """True for a run directory of a model."""
     return (Path(path) / SOURCE_DIR / MODEL_FILE).exists()
-
-
-def _now() -> str:
-    return _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
-
-
-def _git_commit() -> str | None:
-    root = Path(__file__).resolve().parent.parent
-    try:
-        out = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"],
-                             capture_output=True, text=True, timeout=10)
-    except (OSError, subprocess.TimeoutExpired):
-        return None
-    return (out.stdout.strip() or None) if out.returncode == 0 else None
 
 
 class _Output:
@@ -161,21 +146,9 @@ def _manifest(model: Model, binary: Path, command: list[str] | None) -> dict[str
         "template_digest": model_digest(model),
         "model_files": {"datafile": model.datafile_name, "script": model.script_name},
         "parameters": model.resolved_parameters(),
-        "evolver_binary": str(binary),
-        "evolver_banner": current_launcher().version_banner(binary),
-        "package_version": __version__,
-        "git_commit": _git_commit(),
-        "python": sys.version.split()[0],
-        "command_line": command if command is not None else sys.argv,
-        "evolver_command": [binary.name, "-x", "-f", SCRIPT, datafile],
-        "host": os.uname().nodename,
-        "wrapper_pid": os.getpid(),
-        "start": _now(),
-        "end": None,
-        "status": "running",
+        **provenance(binary, current_launcher().version_banner(binary), command, SCRIPT,
+                     datafile),
     }
-    if os.environ.get("SLURM_JOB_ID"):
-        manifest["slurm_job_id"] = os.environ["SLURM_JOB_ID"]
     return manifest
 
 
@@ -261,7 +234,7 @@ def _execute(out: Path, model: Model, manifest: dict[str, Any], binary: Path, da
         "cpu_s": cpu + (prev.get("cpu_s") or 0.0),
         "parameters": model.resolved_parameters(),
     }
-    manifest.update({"end": _now(), "status": status, "reason": reason})
+    manifest.update({"end": now(), "status": status, "reason": reason})
     try:
         atomic_write_json(out / SUMMARY_FILE, summary)
         atomic_write_json(out / MANIFEST_FILE, manifest)
@@ -335,7 +308,7 @@ def resume_model(run_dir: str | Path, *, command: list[str] | None = None) -> Mo
         prev = r.summary
         manifest.setdefault("resumes", []).append(
             {"from_dump": str(dump.relative_to(r.path)), "step": row,
-             "previous_status": status, "start": _now(),
+             "previous_status": status, "start": now(),
              "command_line": command if command is not None else sys.argv})
         manifest.update({"status": "running", "wrapper_pid": os.getpid(),
                          "host": os.uname().nodename, "end": None})

@@ -7,9 +7,6 @@ reserve disk.py's. This module sets a new run up and records its provenance.
 
 from __future__ import annotations
 
-import os
-import subprocess
-import sys
 from pathlib import Path
 from typing import Any
 
@@ -18,6 +15,7 @@ from .execute import execute
 from .files import atomic_write_json, atomic_write_text
 from .launcher import current_launcher
 from .ownership import LOCK_FILE, RunDirectoryBusy, RunDirectoryError, RunLock
+from .provenance import provenance
 from .render import render, template_digest
 from .resume import resume
 from .rundir import (
@@ -37,8 +35,6 @@ from .rundir import (
     read_timeseries,
 )
 from .scene import Scene
-from .timestamps import now
-from .version import __version__
 from .warm import WARM_START_FREE, warm_start_source, write_warm_start
 
 __all__ = ["BUBBLE_COLUMNS", "BUBBLES_FILE", "DUMP_DIR", "FILMS_FILE", "LOG_FILE",
@@ -48,16 +44,6 @@ __all__ = ["BUBBLE_COLUMNS", "BUBBLES_FILE", "DUMP_DIR", "FILMS_FILE", "LOG_FILE
 
 #: the launch of a prepared run directory (execute.py), under its older name
 _execute = execute
-
-
-def _git_commit() -> str | None:
-    root = Path(__file__).resolve().parent.parent
-    try:
-        out = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True,
-                             text=True, timeout=10)
-    except (OSError, subprocess.TimeoutExpired):
-        return None
-    return out.stdout.strip() or None if out.returncode == 0 else None
 
 
 def run(scene: Scene, out: str | Path, *, overwrite: bool = False, progress: bool | None = None,
@@ -80,24 +66,9 @@ def run(scene: Scene, out: str | Path, *, overwrite: bool = False, progress: boo
     launcher = current_launcher()
     binary = launcher.find_binary(scene.numerics.precision)  # fail before touching anything
     banner = launcher.version_banner(binary)
-    manifest: dict[str, Any] = {
-        "scene_hash": scene.hash(),
-        "template_digest": template_digest(),
-        "evolver_binary": str(binary),
-        "evolver_banner": banner,
-        "package_version": __version__,
-        "git_commit": _git_commit(),
-        "python": sys.version.split()[0],
-        "command_line": command if command is not None else sys.argv,
-        "evolver_command": [binary.name, "-x", "-f", SCRIPT, DATAFILE],
-        "host": os.uname().nodename,
-        "wrapper_pid": os.getpid(),
-        "start": now(),
-        "end": None,
-        "status": "running",
-    }
-    if os.environ.get("SLURM_JOB_ID"):  # run inside a SLURM job (sweep --slurm): which one
-        manifest["slurm_job_id"] = os.environ["SLURM_JOB_ID"]
+    manifest: dict[str, Any] = {"scene_hash": scene.hash(),
+                                "template_digest": template_digest(),
+                                **provenance(binary, banner, command, SCRIPT, DATAFILE)}
     source = warm_start_source(scene, Path(warm_start)) if warm_start is not None else None
     if out.exists() and any(p.name != LOCK_FILE for p in out.iterdir()) and not overwrite:
         prepare_directory(out, overwrite)  # refuses, before taking anything

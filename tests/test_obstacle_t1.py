@@ -211,12 +211,17 @@ def test_the_random_foam_flows_past_the_obstacle_to_a_displacement_of_one(tmp_pa
 
 @pytest.mark.evolver
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason=(
-    "measured: at the default dt 4e-4 the run fails at t = 0.3648 (segment_blowup): two "
-    "bubbles leave the obstacle 0.005 apart (t = 0.356, 0.3608) and the second new "
-    "junction, 0.07 from the first, oscillates step by step; at dt 1e-4 it goes on"))
-def test_the_random_foam_survives_its_obstacle_t1_cascade_at_the_default_dt(tmp_path):
+def test_the_random_foam_survives_its_obstacle_t1_cascade_with_the_adaptive_step(tmp_path):
+    """At the fixed default dt 4e-4 this foam fails at t = 0.3648 (segment_blowup): two
+    bubbles leave the obstacle 0.005 apart (t = 0.356, 0.3608) and the second new junction,
+    0.07 from the first, oscillates step by step. The adaptive step (dt_tolerance 1e-5,
+    from dt 4e-4; dt/4 for the steps after each T1) goes on to t = 0.42: measured 1032
+    steps (48 rejected), 11 T1s, none refused, 58 CPU s (bench/adaptive.py)."""
     from evolver_wrap.run import run
 
-    r = run(random_round_obstacle(0.42), tmp_path / "rf40d", progress=False)
-    assert r.summary["status"] == "t_max"
+    r = run(random_round_obstacle(0.42, dt_tolerance=1e-5), tmp_path / "rf40a",
+            progress=False)
+    s = r.summary
+    assert s["status"] == "t_max" and s["n_t1_refused"] == 0 and s["n_t1"] >= 8
+    assert s["area_drift_max"] < 1e-3
+    assert_obstacle_invariants(r.geometry())

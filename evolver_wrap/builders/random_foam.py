@@ -118,6 +118,17 @@ def _area_centroid(p: np.ndarray) -> tuple[float, np.ndarray]:
     return a, np.array([((x + x1) * cross).sum(), ((y + y1) * cross).sum()]) / (6 * a)
 
 
+def _seeded_start(n: int, length: float, width: float, seed: int, polydispersity: float,
+                  disc: Disc | None) -> tuple[np.ndarray, np.ndarray]:
+    """The seed's bubble centres (uniform in the rectangle, none inside the obstacle) and
+    target areas (lognormal of that spread, filling what the obstacle leaves)."""
+    rng = np.random.default_rng(seed)
+    centres = rng.uniform([0.0, 0.0], [length, width], size=(n, 2))
+    total = length * width - (0.0 if disc is None else math.pi * disc.r**2)
+    targets = _lognormal_areas(n, total, polydispersity, seed)
+    return _outside(centres, disc), targets
+
+
 def random_cells(n: int, length: float, width: float, seed: int,
                  polydispersity: float = 0.0, disc: Disc | None = None) -> list[np.ndarray]:
     """The n cells of a seeded foam of the rectangle, upstream first (ordered by centroid
@@ -125,11 +136,7 @@ def random_cells(n: int, length: float, width: float, seed: int,
     weights are adjusted until each cell has its target area (lognormal, of that relative
     spread, seeded), the centres still moved to their cells' centroids. With an obstacle
     ``disc`` the cells are clipped by it and no centre lies inside it."""
-    rng = np.random.default_rng(seed)
-    centres = rng.uniform([0.0, 0.0], [length, width], size=(n, 2))
-    total = length * width - (0.0 if disc is None else math.pi * disc.r**2)
-    targets = _lognormal_areas(n, total, polydispersity, seed)
-    centres = _outside(centres, disc)
+    centres, targets = _seeded_start(n, length, width, seed, polydispersity, disc)
     weights = np.zeros(n)
     step = 0.5 / 3.0  # dA/dw is about 3 for a hexagonal cell: half a Newton step
     for it in range(LLOYD_ITERATIONS):
@@ -318,11 +325,7 @@ def _relaxed(n: int, length: float, width: float, seed: int, polydispersity: flo
     and steps), carried through where a cell vanishes or the obstacle cannot clip it (such
     a cell's centroid and area are taken unclipped; a vanished one keeps its centre and
     counts no area), for :func:`mended_cells` to mend."""
-    rng = np.random.default_rng(seed)
-    centres = rng.uniform([0.0, 0.0], [length, width], size=(n, 2))
-    total = length * width - (0.0 if disc is None else math.pi * disc.r**2)
-    targets = _lognormal_areas(n, total, polydispersity, seed)
-    centres = _outside(centres, disc)
+    centres, targets = _seeded_start(n, length, width, seed, polydispersity, disc)
     weights = np.zeros(n)
     step = 0.5 / 3.0
 
