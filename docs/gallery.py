@@ -8,7 +8,7 @@ Each entry runs its scene file with a few overrides (a short ``numerics.t_max``,
 largest foams a coarser dump interval) in ``runs/gallery/<name>`` and draws its last dump
 (:func:`evolver_wrap.animate.still`: bubbles filled by pressure or by their number of sides,
 Plateau borders grey, the obstacle in grey) as ``docs/figures/gallery/<name>.png``. The
-foam through T1s is also written as a short MP4 (``random30_t1s.mp4``). One Evolver process
+random foam is also written as a short MP4 (``random30.mp4``). One Evolver process
 runs at a time. The script refuses to run if a scene in scenes/ has no entry, so the gallery
 cannot miss one.
 """
@@ -52,9 +52,10 @@ GALLERY = (
           "interior and wall T1s", {"numerics.t_max": 0.6}, color_by="n_sides"),
     Entry("polygons_mixed", "polygons_mixed.toml",
           "Twelve bubbles given as polygons, relaxed to equilibrium (static)"),
-    Entry("random30_t1s", "random30_t1s.toml",
-          "Random foam of 30 bubbles at V_d = 2, coloured by number of sides (this short "
-          "run is steady before its first T1)", {"numerics.t_max": 1.0}, color_by="n_sides",
+    Entry("random30", "random30.toml",
+          "Random foam of 30 bubbles at V_d = 2, coloured by number of sides: it flows as a "
+          "plug between the frictionless walls, steady, without T1s", {"numerics.t_max": 1.0},
+          color_by="n_sides",
           movie=True),
     Entry("obstacle_symmetric", "obstacle_symmetric.toml",
           "Six bubbles round a fixed disc, at equilibrium (static)"),

@@ -94,6 +94,8 @@ def execute(out: Path, scene: Scene, manifest: dict[str, Any], binary: Path, dat
     summary.update(_detach_fields(status, summary, stream))
     if scene.dynamic:  # steps the adaptive step took again smaller (0 at a fixed dt)
         summary["steps_rejected"] = stream.steps_rejected if stream else 0
+    if stream is not None and stream.rows_dropped:  # output lines no table could take
+        summary["rows_dropped"] = stream.rows_dropped
     summary.update(_after_run(out, scene))
     manifest.update({"end": now(), "status": status, "reason": reason})
     _record_end(out, summary, manifest, error)

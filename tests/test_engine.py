@@ -69,3 +69,37 @@ def test_old_topology_json_reads_with_the_channel_boundaries(tmp_path):
     lens = render(Scene()).topology.to_dict()
     del lens["boundaries"]
     assert len(Topology.from_dict(lens).boundaries) == 4
+
+
+def test_every_line_kind_round_trips_through_its_printf_and_the_parser():
+    """The printf statement generated for a line kind, filled as Evolver fills it, parses
+    back to the values (the TS row, a T1 line, a STATUS with a reason, DUMP)."""
+    from evolver_wrap import protocol
+
+    def printed(statement: str, *values: object) -> str:
+        fmt = statement.split('"')[1].replace("\\n", "")
+        return fmt % values
+
+    t1 = printed(protocol.emit("T1", "t_now", '"wall"', "x", "y", "f", "a", "b", "c", "d",
+                               "tv"), 0.5, 1.25, 0.75, 4, 2, 3, 1, -2, 0.51)
+    rec = protocol.parse(t1)
+    assert rec.tag == "T1" and rec["kind"] == "wall" and rec["right_after"] == -2
+    assert rec["t_vanish"] == pytest.approx(0.51)
+    old = protocol.parse("T1 0.5 wall 1.25 0.75 4 2 3 1 -5")  # a line of an older script
+    assert old["t_vanish"] == -1.0
+    status = printed(protocol.emit("STATUS", '"failed"', "fail_reason"), "area_jump_region_3")
+    assert protocol.parse(status).values == {"status": "failed",
+                                             "reason": "area_jump_region_3"}
+    assert protocol.parse("DUMP dumps/step_t3.dmp")["t"] == -1.0
+    assert protocol.parse("TS 0.1 2 3").items == ["0.1", "2", "3"]  # Evolver's own digits
+    assert protocol.parse("T1 0.5 wall 1.25") is None  # a line cut short
+    assert protocol.parse("Enter command: T1 0.5") is None  # not the protocol's
+
+
+def test_a_row_of_the_wrong_width_is_counted_not_lost_silently(tmp_path):
+    from evolver_wrap.tables import CsvTable
+
+    t = CsvTable(tmp_path / "x.csv", append=False, columns=["t", "a"])
+    assert t.row(["0", "1"]) and not t.row(["0", "1", "2"])
+    t.close()
+    assert t.dropped == 1
