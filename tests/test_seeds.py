@@ -14,7 +14,7 @@ from evolver_wrap import cli
 from evolver_wrap.builders import build, random_foam
 from evolver_wrap.builders.mending import survey
 from evolver_wrap.builders.obstacle import disc_of
-from evolver_wrap.render import DATAFILE, SCRIPT, TOPOLOGY_FILE
+from evolver_wrap.render import DATAFILE, SCRIPT, TOPOLOGY_FILE, render
 from evolver_wrap.run import run
 from evolver_wrap.scene import Scene, SceneError
 
@@ -165,3 +165,14 @@ def test_a_mended_obstacle_foam_starts_and_moves(tmp_path):
     # the largest relative area drift per unit time, over the first 10 steps (seeds 3,
     # 6, 9 pushed to t = 0.1 measured 7e-3 to 1.1e-2, seeds 2, 5, 8 2e-5 to 1.6e-4)
     assert s["area_drift_max"] < 0.02
+
+
+def test_a_wet_random_foam_is_refused_in_words_not_with_a_python_error():
+    """Its borders on the driving bubble's straight side would be flat (a known limit of
+    the wet builder): refused naming the section, no exception text."""
+    scene = Scene.from_dict({"foam": {"kind": "random", "bubbles": 12, "seed": 3},
+                             "drive": {"velocity": 2.0},
+                             "plateau_borders": {"area_ratio": 0.001, "contact_angle": 0.1}})
+    with pytest.raises(SceneError, match="would be flat") as exc:
+        render(scene)
+    assert "NaN" not in str(exc.value) and "convert" not in str(exc.value)

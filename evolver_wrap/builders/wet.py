@@ -75,6 +75,12 @@ def _concave(p: np.ndarray, q: np.ndarray, towards: np.ndarray, r: float,
     half = 0.5 * float(np.linalg.norm(chord))
     mid = 0.5 * (p + q)
     away = mid - towards
+    if not np.linalg.norm(away) > 1e-12 * max(half, 1e-300):
+        # the border's corner lies on the chord between the other two: a flat border
+        raise _error(f"a Plateau border of radius {r:.3g} would be flat at "
+                     f"({mid[0]:.3g}, {mid[1]:.3g}): two of its films meet in a straight "
+                     "line there (as on the driving bubble's straight side of a random "
+                     "foam); this wet foam cannot be built yet (plateau_borders: dry only)")
     away /= np.linalg.norm(away)
     rr = max(r, half * 1.0001)
     centre = mid + away * math.sqrt(rr * rr - half * half)
