@@ -71,3 +71,28 @@ def test_rejected_steps_leave_no_trace(tmp_path):
     np.testing.assert_allclose(np.diff(ts["t"]), 1e-3, rtol=1e-6)
     assert abs(ts["lens_area"].iloc[-1] / ts["lens_area"].iloc[0] - 1) < 1e-5
     assert [round(t, 9) for t, _ in r.dumps()] == [0.0, 0.05, 0.1, 0.15, 0.15]
+
+
+@pytest.mark.evolver
+def test_a_step_that_would_shrink_below_its_floor_ends_the_run_failed(tmp_path):
+    """The rendered script with a tolerance no step can meet (set in the script, below the
+    range a scene accepts): the first checked step is rejected until dt is under its floor,
+    and the run ends 'failed' with the reason, not in a hang."""
+    from evolver_wrap import protocol
+    from evolver_wrap.evolver import find_binary, launch
+    from evolver_wrap.render import DATAFILE, SCRIPT
+
+    r = render(adaptive(1e-5, t_max=0.05))
+    r.write(tmp_path)
+    (tmp_path / "dumps").mkdir()
+    script = (tmp_path / SCRIPT).read_text()
+    assert "dt_tol := 1.0000000000000001e-05" in script
+    (tmp_path / SCRIPT).write_text(script.replace("dt_tol := 1.0000000000000001e-05",
+                                                  "dt_tol := 1e-30"))
+    lines: list[str] = []
+    launch(find_binary("d"), DATAFILE, SCRIPT, tmp_path, tmp_path / "log", 300,
+           on_line=lines.append)
+    (status,) = protocol.parse_lines(lines, "STATUS")
+    assert status["status"] == "failed" and status["reason"].startswith("dt_below_floor")
+    (steps,) = protocol.parse_lines(lines, "STEPS")
+    assert steps["rejected"] >= 3  # shrunk at most 5x per try: 1e-4 to 1e-7 takes a few
