@@ -71,6 +71,16 @@ def atomic_write_json(path: Path, data: Any) -> None:
     atomic_write_text(path, json_text(data) + "\n")
 
 
+def read_toml(path: Path, error: type[Exception]) -> dict[str, Any]:
+    """A TOML file's tables; a file that is not valid TOML raises ``error`` naming it."""
+    import tomllib
+
+    try:
+        return tomllib.loads(Path(path).read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise error(f"{path}: not valid TOML: {exc}") from exc
+
+
 def read_json(path: Path) -> Any:
     return json.loads(Path(path).read_text())
 

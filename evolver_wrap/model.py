@@ -44,6 +44,7 @@ from typing import Any
 import jinja2
 import jinja2.meta
 
+from .files import read_toml
 from .scene import PRECISIONS, SceneError
 
 #: Types a declared parameter may have, and the Python types its values may take.
@@ -190,11 +191,7 @@ class Model:
     def from_toml(cls, path: str | Path) -> Model:
         """Read a model TOML; the files it names are read relative to it."""
         path = Path(path)
-        try:
-            data = tomllib.loads(path.read_text())
-        except tomllib.TOMLDecodeError as exc:
-            raise ModelError(f"{path}: not valid TOML ({exc})") from exc
-        return cls.from_dict(data, path.parent)
+        return cls.from_dict(read_toml(path, ModelError), path.parent)
 
     @classmethod
     def from_dict(cls, data: dict[str, Any], base: Path) -> Model:

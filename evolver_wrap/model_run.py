@@ -65,6 +65,7 @@ from .rundir import (
     prepare_directory,
     read_timeseries,
 )
+from .stream import LineConsumer
 from .timestamps import now
 
 MODEL_FILE = "model.toml"
@@ -86,7 +87,7 @@ def is_model_run(path: str | Path) -> bool:
     return (Path(path) / SOURCE_DIR / MODEL_FILE).exists()
 
 
-class _Output:
+class _Output(LineConsumer):
     """Consumes Evolver's lines: ``TS`` rows to timeseries.csv (columns from ``HEADER``),
     the final ``REPORT`` values and the ``STATUS``."""
 
@@ -102,25 +103,19 @@ class _Output:
         self.status: str | None = None
         self.rows = 0
 
-    def __call__(self, line: str) -> None:
-        try:
-            self._consume(line)
-        except OSError as exc:
-            raise output_error(exc, TIMESERIES_FILE) from exc
-
-    def _consume(self, line: str) -> None:
-        rec = protocol.parse(line)
-        if rec is None:
-            return
-        if rec.tag == "TS" and len(rec.items) == 1 + len(self.names):
+    def _on_ts(self, rec: protocol.Record) -> None:
+        if len(rec.items) == 1 + len(self.names):
             row = [str(int(rec.items[0])), *(repr(_number(f)) for f in rec.items[1:])]
             self.file.write(",".join(row) + "\n")
             self.file.flush()
             self.rows = int(rec.items[0])
-        elif rec.tag == "REPORT" and len(rec.items) == len(self.names):
+
+    def _on_report(self, rec: protocol.Record) -> None:
+        if len(rec.items) == len(self.names):
             self.final = {n: _number(f) for n, f in zip(self.names, rec.items, strict=True)}
-        elif rec.tag == "STATUS":
-            self.status = rec["status"]
+
+    def _on_status(self, rec: protocol.Record) -> None:
+        self.status = rec["status"]
 
     def close(self) -> None:
         try:

@@ -42,6 +42,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from .files import read_toml
 from .geometry import LENS_AREA_COEFF, border_radius, static_height
 from .kinds import abilities, kinds_that
 
@@ -462,10 +463,7 @@ class Scene:
     @classmethod
     def from_toml(cls, path: str | Path) -> Scene:
         path = Path(path)
-        try:
-            data = tomllib.loads(path.read_text())
-        except tomllib.TOMLDecodeError as exc:
-            raise SceneError(f"{path}: not valid TOML: {exc}") from exc
+        data = read_toml(path, SceneError)
         foam = data.get("foam")
         if isinstance(foam, dict) and isinstance(foam.get("file"), str):
             # a foam datafile is found beside the scene file

@@ -21,7 +21,26 @@ from .tables import CsvTable, film_names
 from .topology import Topology
 
 
-class OutputStream:
+class LineConsumer:
+    """Evolver's output lines, parsed by the protocol and handed to ``_on_<tag>`` (the kinds
+    a consumer has no handler for pass by); a failed write names the time series."""
+
+    def __call__(self, line: str) -> None:
+        try:
+            self.consume(line)
+        except OSError as exc:
+            raise output_error(exc, TIMESERIES_FILE) from exc
+
+    def consume(self, line: str) -> None:
+        rec = protocol.parse(line)
+        if rec is None:
+            return
+        handler = getattr(self, f"_on_{rec.tag.lower()}", None)
+        if handler is not None:
+            handler(rec)
+
+
+class OutputStream(LineConsumer):
     """Consumes Evolver's output lines: time-series rows, bubble rows and film lengths to
     CSV, status, steady windows, detachment, progress."""
 
@@ -52,20 +71,6 @@ class OutputStream:
     def rows_dropped(self) -> int:
         """Rows no table could take (their width was not the header's)."""
         return self.ts.dropped + self.bubbles.dropped + self.films.dropped
-
-    def __call__(self, line: str) -> None:
-        try:
-            self.consume(line)
-        except OSError as exc:
-            raise output_error(exc, TIMESERIES_FILE) from exc
-
-    def consume(self, line: str) -> None:
-        rec = protocol.parse(line)
-        if rec is None:
-            return
-        handler = getattr(self, f"_on_{rec.tag.lower()}", None)
-        if handler is not None:
-            handler(rec)
 
     # ------------------------------------------------------------------ one per line kind
     def _on_ts(self, rec: protocol.Record) -> None:

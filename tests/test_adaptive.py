@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from evolver_wrap import theory
+from evolver_wrap.analysis import corner_angles
 from evolver_wrap.render import render
 from evolver_wrap.run import run
 from evolver_wrap.scene import DEFAULT_SCENE, Scene, SceneError
@@ -57,6 +58,9 @@ def test_the_adaptive_lens_is_as_accurate_as_the_fixed_step_in_fewer_steps(tmp_p
     assert "dt" in ts.columns and ts["dt"].max() > 4e-4  # it grew past the fixed step
     np.testing.assert_allclose(np.diff(ts["t"]), 1e-3, rtol=1e-6)  # the reports' times
     assert abs(s["lens_area_drift"]) < 1e-5
+    # the corner rule holds on the final dump (the default, extrapolated: exactly)
+    ang = corner_angles(r.geometry(), corner_rule="extrapolated")
+    assert len(ang) == 4 and ang["error"].abs().max() < 1e-9, ang
 
 
 @pytest.mark.evolver

@@ -9,7 +9,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from evolver_wrap.analysis import foam_stats
+from evolver_wrap.analysis import corner_angles, foam_stats
 from evolver_wrap.effects import select
 from evolver_wrap.render import build, render
 from evolver_wrap.run import run
@@ -89,6 +89,10 @@ def test_von_neumann_law_in_a_coarsening_foam(tmp_path):
     assert abs(total.iloc[-1] / total.iloc[0] - 1) < 1e-9  # the walls pass no gas
     ts = r.timeseries
     assert abs(ts["drive_area"].iloc[-1] / ts["drive_area"].iloc[0] - 1) < 1e-9
+    # von Neumann's law needs 120-degree junctions: they hold on the final dump
+    ang = corner_angles(r.geometry(), corner_rule="extrapolated")
+    junctions = ang[ang["kind"] == "junction"]
+    assert len(junctions) >= 40 and junctions["error"].abs().max() < 1e-9
     stats = pd.read_csv(r.path / "foam_stats.csv")  # one row per dump: t 0, 0.15, 0.3
     assert list(stats.columns) == ["t", "n_bubbles", "mean_area", "mean_sides", "mu2"]
     assert stats["t"].tolist() == pytest.approx([0.0, 0.15, 0.3])
