@@ -178,6 +178,8 @@ EFFECTS: tuple[Effect, ...] = (
                   Hook("area_rates", "adapt_carry", 90), Hook("check_step", "adapt_check"),
                   Hook("after_step", "adapt_next"))),
     Effect("stepper", "the time loop: calls the hooks", needed=stepped),
+    Effect("shear", "quasi-static simple shear of a periodic cell (Lees-Edwards), with T1s",
+           needed=lambda s, t: s.shear is not None and not s.dynamic, after_run=_t1_log),
 )
 
 REGISTRY = {e.name: e for e in EFFECTS}

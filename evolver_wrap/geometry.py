@@ -61,6 +61,8 @@ class Mesh:
     edges: list[dict] = field(default_factory=list)
     facets: list[list[int]] = field(default_factory=list)
     bodies: list[dict] = field(default_factory=list)
+    #: a periodic foam's cell (builders/periodic.py: Cell); None in a channel
+    cell: object | None = None
     # directed edge loops per region, filled by add_curve
     _sides: dict[int, list[tuple[int, int, list[int]]]] = field(default_factory=dict)
 

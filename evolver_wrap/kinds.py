@@ -35,6 +35,7 @@ KINDS: dict[str, KindAbilities] = {
     "staircase": KindAbilities(),
     "polygons": KindAbilities(obstacle=True),
     "random": KindAbilities(obstacle=True),
+    "hexagonal": KindAbilities(),
 }
 
 

@@ -154,7 +154,8 @@ def render(scene: Scene) -> Rendered:
         "boundaries": topo.boundaries,
         "report_columns": report_columns(topo, "adaptive" in effects.blocks),
         "dt_ceiling": dt_ceiling(scene),
-        "drive_region": topo.driving.id,
+        # the driving bubble (a periodic cell has none: the pressure order starts at 1)
+        "drive_region": next((r.id for r in topo.regions if r.kind == "driving"), 1),
         "lens": topo.lens,
         "dynamic": scene.dynamic,
         "drive": scene.drive,
@@ -173,12 +174,22 @@ def render(scene: Scene) -> Rendered:
         "pressure_dense": len(mesh.bodies) <= DENSE_PRESSURE_MAX,
         "obstacle": scene.obstacle,
         "scene": scene,  # an effect's own settings: scene.<its section>
+        "torus": scene.periodic,  # a doubly periodic cell (builders/periodic.py)
+        "cell": mesh.cell,
+        "shear": scene.shear,
+        "wrap_signs": wrap_signs,
     }
     return Rendered(
         datafile=env.get_template(DATAFILE_TEMPLATE).render(**ctx),
         script=env.get_template("run.cmd.j2").render(**ctx),
         topology=topo,
     )
+
+
+def wrap_signs(wrap: tuple[int, int]) -> str:
+    """An edge's torus wraps as the datafile writes them: ``*`` none, ``+`` / ``-`` one
+    period forward / back, for each period."""
+    return " ".join({0: "*", 1: "+", -1: "-"}[w] for w in wrap)
 
 
 def template_digest() -> str:

@@ -102,7 +102,12 @@ class Lens:
     area: float = 0.205  #: A_b, lens bubble area
 
 
-FOAM_KINDS = ("lens", "bamboo", "staircase", "polygons", "random")
+FOAM_KINDS = ("lens", "bamboo", "staircase", "polygons", "random", "hexagonal")
+#: The keys of a hexagonal foam (a periodic cell only) and their types.
+HEXAGONAL_KEYS = {"bubble_area": "float", "columns": "int", "rows": "int",
+                  "orientation": "float"}
+HEXAGONAL_CELLS = (2, 64)  #: allowed columns and rows
+HEXAGONAL_AREAS = (1e-4, 100.0)  #: allowed bubble area
 #: Allowed bubble counts and areas (in units of H^2) of the generated foams.
 FOAM_BUBBLES = {"bamboo": (1, 40), "staircase": (3, 40)}
 FOAM_AREAS = {"bamboo": (0.05, 4.0), "staircase": (0.15, 0.8)}
@@ -133,11 +138,17 @@ class Foam:
     seed: int = 0  #: random: seed of the bubbles' Voronoi centres
     polydispersity: float = 0.0  #: random: relative standard deviation of the bubble areas
     length: float = 0.0  #: random: the foam fills 0 <= x <= length (0: 0.1 H per bubble)
+    columns: int = 4  #: hexagonal: bubbles per row
+    rows: int = 4  #: hexagonal: rows of bubbles (even: the honeycomb must close)
+    orientation: float = 0.0  #: hexagonal: the honeycomb turned by this many degrees
 
     def to_dict(self) -> dict[str, Any]:
         d: dict[str, Any] = {"kind": self.kind}
         if self.kind in FOAM_BUBBLES:
             d.update(bubbles=self.bubbles, bubble_area=self.bubble_area)
+        elif self.kind == "hexagonal":
+            d.update(bubble_area=self.bubble_area, columns=self.columns, rows=self.rows,
+                     orientation=self.orientation)
         elif self.kind == "random":
             d.update(bubbles=self.bubbles, seed=self.seed,
                      polydispersity=self.polydispersity, length=self.length)
@@ -149,13 +160,24 @@ class Foam:
 
     @classmethod
     def from_dict(cls, values: dict[str, Any], source: str) -> Foam:
-        allowed = {"kind", "bubbles", "bubble_area", "file", *RANDOM_KEYS}
+        allowed = {"kind", "bubbles", "bubble_area", "file", *RANDOM_KEYS, *HEXAGONAL_KEYS}
         bad = set(values) - allowed
         if bad:
             raise SceneError(f"{source}: unknown key(s) {sorted(f'foam.{b}' for b in bad)}; "
                              f"allowed in [foam]: {sorted(allowed)}")
         kind = values.get("kind", "lens")
         _choice("foam.kind", kind, FOAM_KINDS)
+        only_hex = set(values) & (set(HEXAGONAL_KEYS) - {"bubble_area"})
+        if kind != "hexagonal" and only_hex:
+            raise SceneError(f"foam.{sorted(only_hex)[0]}: only for kind 'hexagonal', not "
+                             f"{kind!r}")
+        if kind == "hexagonal":
+            bad = set(values) - {"kind", *HEXAGONAL_KEYS}
+            if bad:
+                raise SceneError(f"foam.{sorted(bad)[0]}: not used by kind 'hexagonal' "
+                                 f"(keys: {sorted(HEXAGONAL_KEYS)})")
+            return cls(kind=kind, **{k: _coerce(f"foam.{k}", values[k], t)
+                                     for k, t in HEXAGONAL_KEYS.items() if k in values})
         only_random = set(values) & (set(RANDOM_KEYS) - {"bubbles"})
         if kind != "random" and only_random:
             key = sorted(only_random)[0]
@@ -243,6 +265,34 @@ class Diffusion:
     gas are impermeable (docs/coarsening.md)."""
 
     coefficient: float = 0.0  #: kappa, >= 0
+
+
+DOMAIN_KINDS = ("channel", "periodic_channel", "periodic")
+#: The foam kinds a periodic cell can hold (polygons: the user's, or a torus datafile).
+PERIODIC_KINDS = ("hexagonal", "random", "polygons")
+
+
+@dataclass(frozen=True)
+class Domain:
+    """Where the foam lives: ``channel`` (walls at y = 0 and y = H, a driving bubble
+    upstream: every scene's default), ``periodic`` (a cell ``length`` x ``width``,
+    periodic both ways: Evolver's torus) or ``periodic_channel`` (walls at y = 0 and
+    y = H, period ``length`` in x). A hexagonal foam or a torus datafile sets its own
+    cell."""
+
+    kind: str = "channel"
+    length: float = 0.0  #: the period in x
+    width: float = 0.0  #: periodic: the period in y
+
+
+@dataclass(frozen=True)
+class Shear:
+    """Simple shear of a periodic cell by its period offset (Lees-Edwards): quasi-static
+    steps of ``strain_step`` up to ``strain_max``, each followed by minimisation."""
+
+    strain_step: float = 0.0
+    strain_max: float = 0.0
+    rate: float = 0.0  #: a strain rate (sheared in time)
 
 
 @dataclass(frozen=True)
@@ -363,8 +413,15 @@ class Scene:
     numerics: Numerics = field(default_factory=Numerics)
     obstacle: Obstacle | None = None
     diffusion: Diffusion | None = None
+    domain: Domain = field(default_factory=Domain)
+    shear: Shear | None = None
 
     # ------------------------------------------------------------------ properties
+    @property
+    def periodic(self) -> bool:
+        """True for a foam in a doubly periodic cell (Evolver's torus)."""
+        return self.domain.kind == "periodic"
+
     @property
     def dynamic(self) -> bool:
         """True when the scene calls for viscous time stepping."""
@@ -410,6 +467,10 @@ class Scene:
             d["obstacle"] = dataclasses.asdict(self.obstacle)
         if self.diffusion is not None:  # likewise
             d["diffusion"] = dataclasses.asdict(self.diffusion)
+        if self.domain.kind != "channel":  # likewise
+            d["domain"] = dataclasses.asdict(self.domain)
+        if self.shear is not None:
+            d["shear"] = dataclasses.asdict(self.shear)
         return d
 
     @classmethod
@@ -417,7 +478,8 @@ class Scene:
         """Build and validate a scene; unknown sections or keys are errors."""
         sections = {"channel": Channel, "foam": Foam, "lens": Lens, "drive": Drive,
                     "plateau_borders": PlateauBorders, "numerics": Numerics,
-                    "obstacle": Obstacle, "diffusion": Diffusion}
+                    "obstacle": Obstacle, "diffusion": Diffusion, "domain": Domain,
+                    "shear": Shear}
         unknown = set(data) - set(sections)
         if unknown:
             raise SceneError(
@@ -510,16 +572,100 @@ class Scene:
         (bamboo, staircase) or the mean bubble area (polygons)."""
         if self.kind == "lens":
             return self.lens.area
-        if self.kind in FOAM_BUBBLES:
+        if self.kind in FOAM_BUBBLES or self.kind == "hexagonal":
             return self.foam.bubble_area
+        if self.kind == "random" and self.periodic:
+            return self.domain.length * self.domain.width / self.foam.bubbles
         if self.kind == "random":
             return random_mean_area(self.foam, self.channel.width)
         if self.foam.polygons:
             return sum(abs(_shoelace(p)) for p in self.foam.polygons) / len(self.foam.polygons)
         return 0.05 * self.channel.width ** 2  # a datafile's foam: checked by its builder
 
+    def _validate_domain(self) -> None:
+        d = self.domain
+        _choice("domain.kind", d.kind, DOMAIN_KINDS)
+        if d.kind == "channel":
+            for key in ("length", "width"):
+                if getattr(d, key):
+                    raise SceneError(f"domain.{key}: only for a periodic domain (kind "
+                                     "'periodic'); a channel's foam sets its own length")
+            if self.kind == "hexagonal":
+                raise SceneError("foam.kind 'hexagonal' fills a periodic cell: set [domain] "
+                                 "kind = 'periodic'")
+            if self.shear is not None:
+                raise SceneError("[shear]: only for a periodic cell ([domain] kind = "
+                                 "'periodic')")
+            return
+        if d.kind == "periodic_channel":
+            raise SceneError("domain.kind 'periodic_channel' is not built yet; allowed now: "
+                             "['channel', 'periodic']")
+        if self.kind not in PERIODIC_KINDS:
+            raise SceneError(f"foam.kind {self.kind!r} in a periodic cell: allowed "
+                             f"{list(PERIODIC_KINDS)}")
+        if self.wet:
+            raise SceneError("[plateau_borders]: a periodic cell holds dry foams only "
+                             "(plateau_borders.area_ratio = 0)")
+        if self.obstacle is not None:
+            raise SceneError("[obstacle]: not in a periodic cell")
+        if self.drive is not None:
+            raise SceneError("[drive] or [diffusion] in a periodic cell: not built yet (a "
+                             "periodic cell is relaxed, or sheared quasi-statically with "
+                             "[shear])")
+        own_cell = self.kind == "hexagonal" or bool(self.foam.file)
+        for key in ("length", "width"):
+            value = getattr(d, key)
+            if own_cell:
+                if value:
+                    what = "hexagonal foam" if self.kind == "hexagonal" else "torus datafile"
+                    raise SceneError(f"domain.{key}: not used with a {what} (it sets its own "
+                                     "cell)")
+            else:
+                _check(f"domain.{key}", value, value > 0 and math.isfinite(value),
+                       "> 0 (the cell's period)")
+        if self.shear is not None:
+            sh = self.shear
+            if sh.rate:
+                raise SceneError("shear.rate: shearing at a rate is not built yet; shear "
+                                 "quasi-statically with shear.strain_step and "
+                                 "shear.strain_max")
+            _check("shear.strain_step", sh.strain_step, 0 < sh.strain_step <= 0.1,
+                   "in (0, 0.1]")
+            _check("shear.strain_max", sh.strain_max,
+                   sh.strain_step <= sh.strain_max <= 20 and math.isfinite(sh.strain_max),
+                   f"in [shear.strain_step = {sh.strain_step:g}, 20]")
+
+    def _validate_periodic_foam(self) -> None:
+        f = self.foam
+        if f.kind == "hexagonal":
+            lo, hi = HEXAGONAL_CELLS
+            for key in ("columns", "rows"):
+                value = getattr(f, key)
+                _check(f"foam.{key}", value, lo <= value <= hi, f"in [{lo}, {hi}]")
+            _check("foam.rows", f.rows, f.rows % 2 == 0,
+                   "even (the honeycomb's rows alternate: an odd count does not close)")
+            lo, hi = HEXAGONAL_AREAS
+            _check("foam.bubble_area", f.bubble_area, lo <= f.bubble_area <= hi,
+                   f"in [{lo:g}, {hi:g}]")
+            _check("foam.orientation", f.orientation, math.isfinite(f.orientation),
+                   "a finite angle in degrees")
+        elif f.kind == "random":
+            lo, hi = RANDOM_BUBBLES
+            _check("foam.bubbles", f.bubbles, 9 <= f.bubbles <= hi,
+                   f"in [9, {hi}] for a random foam in a periodic cell")
+            _check("foam.seed", f.seed, 0 <= f.seed < 2**32, "in [0, 2^32)")
+            lo, hi = RANDOM_POLYDISPERSITY
+            _check("foam.polydispersity", f.polydispersity, lo <= f.polydispersity <= hi,
+                   f"in [{lo:g}, {hi:g}] (relative standard deviation of the bubble areas)")
+            if f.length:
+                raise SceneError("foam.length: not used in a periodic cell (its size is "
+                                 "domain.length x domain.width)")
+
     def _validate_foam(self) -> None:
         f, h = self.foam, self.channel.width
+        if self.periodic:
+            self._validate_periodic_foam()
+            return
         if f.kind == "random":
             self._validate_random()
             return
@@ -589,6 +735,7 @@ class Scene:
         """Refuse values outside their allowed range, naming the key and the range."""
         h = self.channel.width
         _check("channel.width", h, h > 0 and math.isfinite(h), "> 0")
+        self._validate_domain()
         if self.kind == "lens":
             a = self.lens.area
             a_max = LENS_AREA_COEFF * h * h
