@@ -67,7 +67,7 @@ def summarise(ts: pd.DataFrame, scene: Scene, status: str, reason: str, *, steps
         out["area"] = scene.lens.area
     else:
         out["kind"] = scene.kind
-        if scene.kind in ("bamboo", "staircase"):
+        if scene.kind in ("bamboo", "staircase", "hexagonal"):
             out["bubble_area"] = scene.foam.bubble_area
         else:  # bubbles of different sizes: no one area, their mean where it is known
             out["bubble_area"] = None
@@ -76,6 +76,8 @@ def summarise(ts: pd.DataFrame, scene: Scene, status: str, reason: str, *, steps
             out["mean_bubble_area"] = (scene.reference_area
                                        if scene.kind == "random" or scene.foam.polygons
                                        else None)
+        if scene.periodic:
+            out["domain"] = scene.domain.kind
     out.update({"velocity": scene.drive.velocity if scene.drive else 0.0,
                 "area_ratio": (scene.plateau_borders.area_ratio if scene.wet else 0.0),
                 "contact_angle": (scene.plateau_borders.contact_angle if scene.wet
@@ -161,24 +163,50 @@ def _plain(v: Any) -> Any:
     return v
 
 
-def _end_shift(v: pd.DataFrame, chain: list[int]) -> float:
+def _end_shift(v: pd.DataFrame, chain: list[int],
+               step: dict[tuple[int, int], np.ndarray] | None = None) -> float:
     """How far a curve's tangent at its end ``chain[0]`` turns back from the end segment
     chain[0]->chain[1] (radians, counter-clockwise positive): kappa l1 / 2 with kappa from the
     turning at chain[2] (as the ``extrapolated`` corner rule, end_tangent.cmd); 0 for a curve
-    of fewer than four segments."""
+    of fewer than four segments. ``step``: the vector from each point to the next (a torus
+    dump's, across the cell's sides), else the points' coordinates are used."""
     if len(chain) < 4 or v.loc[chain[3], "vkind"] != VK.interior:
         return 0.0
-    xy = v.loc[chain[:4], ["x", "y"]].to_numpy(float)
-    a, b, c = xy[1] - xy[0], xy[2] - xy[1], xy[3] - xy[2]
+    if step is None:  # the film's points in the plane (no torus)
+        xy = v.loc[chain[:4], ["x", "y"]].to_numpy(float)
+        a, b, c = xy[1] - xy[0], xy[2] - xy[1], xy[3] - xy[2]
+    else:  # the film's edge vectors (any dump)
+        a, b, c = (step[(chain[i], chain[i + 1])] for i in range(3))
     turn = math.atan2(b[0] * c[1] - b[1] * c[0], b @ c)
     return turn / (np.linalg.norm(b) + np.linalg.norm(c)) * float(np.linalg.norm(a))
 
 
-def _chain_from(v: pd.DataFrame, films: pd.DataFrame, start: int, first: int) -> list[int]:
-    """Up to four vertices of a film from its end ``start`` through ``first``, stopping at
+def _arc_tangent(chain: list[int], step: dict[tuple[int, int], np.ndarray]) -> np.ndarray:
+    """The unit tangent at ``chain[0]`` of the circle through the curve's first point, a
+    middle one and its last (of up to five points): a relaxed dry film is a circular arc,
+    whatever its segments (a point a regrid put on a chord does not matter). A straight
+    or one-segment curve: its chord."""
+    pts = [np.zeros(2)]
+    for u, w in zip(chain, chain[1:], strict=False):
+        pts.append(pts[-1] + step[(u, w)])
+    p1, p2 = pts[len(pts) // 2], pts[-1]
+    chord = p1 / np.linalg.norm(p1)
+    cross = p1[0] * (p2 - p1)[1] - p1[1] * (p2 - p1)[0]
+    if len(pts) < 3 or cross == 0:
+        return chord
+    la, lb, lc = (float(np.linalg.norm(x)) for x in (p1, p2 - p1, p2))
+    r = la * lb * lc / (2 * abs(cross))  # the circumradius of (p0, p1, p2)
+    sh = -math.copysign(math.asin(min(1.0, la / (2 * r))), cross)
+    return np.array([chord[0] * math.cos(sh) - chord[1] * math.sin(sh),
+                     chord[0] * math.sin(sh) + chord[1] * math.cos(sh)])
+
+
+def _chain_from(v: pd.DataFrame, films: pd.DataFrame, start: int, first: int,
+                n: int = 4) -> list[int]:
+    """Up to ``n`` vertices of a film from its end ``start`` through ``first``, stopping at
     the next corner."""
     chain = [start, first]
-    while len(chain) < 4 and v.loc[chain[-1], "vkind"] == VK.interior:
+    while len(chain) < n and v.loc[chain[-1], "vkind"] == VK.interior:
         at = films[((films["v1"] == chain[-1]) | (films["v2"] == chain[-1]))]
         nxt = [int(o) for o in np.where(at["v1"] == chain[-1], at["v2"], at["v1"])
                if int(o) != chain[-2]]
@@ -191,7 +219,10 @@ def _chain_from(v: pd.DataFrame, films: pd.DataFrame, start: int, first: int) ->
 def corner_angles(dump: Any, contact_angle: float | None = None,
                   corner_rule: str = "paper") -> pd.DataFrame:
     """The angle at every corner of a dump against its rule, from the end segments
-    (``corner_rule = "paper"``) or from the end tangents (``"extrapolated"``: each end
+    (``corner_rule = "paper"``), from the circle through the corner and its film's next two
+    points (``"arc"``: a relaxed dry film is a circular arc; exact there whatever the
+    number of segments, a film of one segment is straight) or from the end tangents
+    (``"extrapolated"``: each end
     segment turned back by kappa l / 2 as the rule does).
 
     Rows: ``vertex``, ``kind`` (junction, apex or wall), ``angle`` and ``target`` in
@@ -200,20 +231,30 @@ def corner_angles(dump: Any, contact_angle: float | None = None,
     interfaces (target 2 theta). A wall contact: the angle between its segment and the wall
     (target pi/2 dry, theta wet).
     """
+    from .dump import edge_vectors
+
     v, e = dump.vertices, dump.edges
     films = e[e["film"] > 0]
+    vec = edge_vectors(dump)  # (a torus dump's edges across the cell's sides unwrapped)
+    step: dict[tuple[int, int], np.ndarray] = {}  # the film's vector from a point to the next
+    if corner_rule in ("extrapolated", "arc"):
+        for eid, ed in films.iterrows():
+            d = vec.loc[eid].to_numpy(float)
+            step[(int(ed["v1"]), int(ed["v2"]))] = d
+            step[(int(ed["v2"]), int(ed["v1"]))] = -d
     rows = []
     corners = v["vkind"].isin([VK.junction, VK.wall_contact, VK.apex])
     for vid, kind in v.loc[corners, "vkind"].items():
         at = films[(films["v1"] == vid) | (films["v2"] == vid)]
-        p = v.loc[vid, ["x", "y"]].to_numpy(float)
         dirs, tens = [], []
-        for _, ed in at.iterrows():
+        for eid, ed in at.iterrows():
             other = ed["v2"] if ed["v1"] == vid else ed["v1"]
-            d = v.loc[other, ["x", "y"]].to_numpy(float) - p
+            d = vec.loc[eid].to_numpy(float) * (1 if ed["v1"] == vid else -1)
             d = d / np.linalg.norm(d)
-            if corner_rule == "extrapolated":
-                sh = -_end_shift(v, _chain_from(v, films, int(vid), int(other)))
+            if corner_rule == "arc":
+                d = _arc_tangent(_chain_from(v, films, int(vid), int(other), 5), step)
+            elif corner_rule == "extrapolated":
+                sh = -_end_shift(v, _chain_from(v, films, int(vid), int(other)), step)
                 d = np.array([d[0] * math.cos(sh) - d[1] * math.sin(sh),
                               d[0] * math.sin(sh) + d[1] * math.cos(sh)])
             dirs.append(d)

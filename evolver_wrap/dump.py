@@ -690,6 +690,14 @@ class _Parser:
             h.datafilename = comment.split(":", 1)[1].strip()
         elif low.startswith("total energy:"):
             h.total_energy = _number(comment.split(":", 1)[1].strip())
+        elif low.startswith("numerical values of periods"):
+            # the periods as numbers (PERIODS itself may be written with parameters)
+            h.settings_rows["numerical_periods"] = []
+        elif "numerical_periods" in h.settings_rows:
+            row = tuple(_number(w) for w in comment.split())
+            rows = h.settings_rows["numerical_periods"]
+            if row and all(x is not None for x in row) and len(rows) < h.space_dimension:
+                rows.append(row)  # type: ignore[arg-type]
 
     def parameter_line(self, ll: _Line, words: list[_Tok]) -> None:
         if len(words) < 2 or words[1].kind != "word":
@@ -1295,6 +1303,33 @@ def parse_dump(path: str | Path, *, require_read: bool = True) -> Dump:
 
 
 # ----------------------------------------------------------------------- helpers
+
+
+def torus_periods(dump: Dump) -> np.ndarray:
+    """A torus dump's period vectors as the columns of a matrix (from the dump's numerical
+    values of its periods, else its PERIODS rows)."""
+    if not dump.header.torus:
+        raise ValueError(f"{dump.source}: not a torus dump")
+    rows = (dump.header.settings_rows.get("numerical_periods")
+            or dump.header.settings_rows.get("periods"))
+    if not rows or len(rows) != dump.header.space_dimension:
+        raise ValueError(f"{dump.source}: its periods are not numbers")
+    return np.array(rows, dtype=float).T
+
+
+def edge_vectors(dump: Dump) -> pd.DataFrame:
+    """Each edge's vector (columns x, y): its far end less its near end, on a torus across
+    the periods its wraps name."""
+    v, e = dump.vertices, dump.edges
+    a = v.loc[e["v1"], ["x", "y"]].to_numpy(float)
+    b = v.loc[e["v2"], ["x", "y"]].to_numpy(float)
+    d = b - a
+    if dump.header.torus and "wrap" in e.columns:
+        sign = {"*": 0, "+": 1, "-": -1}
+        w = np.array([[sign[c] for c in str(s)[:2]] if isinstance(s, str) else [0, 0]
+                      for s in e["wrap"]], dtype=float)
+        d = d + w @ torus_periods(dump).T
+    return pd.DataFrame(d, index=e.index, columns=["x", "y"])
 
 
 def edge_lengths(dump: Dump) -> pd.Series:

@@ -9,7 +9,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from .analysis import summarise
+from .analysis import summarise, write_foam_stats
 from .disk import disk_full_if_no_room, release_space, set_aside_partial_dumps
 from .effects import select
 from .evolver import EvolverError, SimulationFailed, output_error
@@ -114,9 +114,12 @@ def _after_run(out: Path, scene: Scene) -> dict[str, Any]:
     if topo is None:
         return {}
     fields: dict[str, Any] = {}
-    for effect in select(scene, topo).effects:
+    chosen = select(scene, topo)
+    for effect in chosen.effects:
         if effect.after_run is not None:
             fields.update(effect.after_run(out, scene))
+    if scene.periodic and "diffusion" not in chosen.blocks:
+        fields.update(write_foam_stats(out))  # a foam without ends: its statistics
     return fields
 
 

@@ -32,7 +32,22 @@ def page_figsize(x_lo: float, x_hi: float, width: float, *, colorbar: bool = Tru
 
 def draw_films(ax: plt.Axes, dump: Dump, *, color: str = "k", label: str | None = None,
                shift_x: float = 0.0, lw: float = 1.2) -> None:
-    """Draw every film of a dump (edges with film > 0), x shifted by ``shift_x``."""
+    """Draw every film of a dump (edges with film > 0), x shifted by ``shift_x``; a torus
+    dump's edges each from its tail along its vector (across the cell's sides)."""
+    if dump.header.torus:
+        from matplotlib.collections import LineCollection
+
+        from .dump import edge_vectors
+
+        films = dump.edges[dump.edges["film"] > 0]
+        a = dump.vertices.loc[films["v1"], ["x", "y"]].to_numpy(float).copy()
+        b = a + edge_vectors(dump).loc[films.index].to_numpy(float)
+        a[:, 0] += shift_x
+        b[:, 0] += shift_x
+        ax.add_collection(LineCollection(np.stack([a, b], axis=1), colors=[color],
+                                         linewidths=lw, label=label))
+        ax.autoscale_view()
+        return
     first = True
     for _, pts in sorted(film_polylines(dump, by="film").items()):
         pts = np.asarray(pts)
@@ -65,6 +80,8 @@ def plot_shapes(run: Run, path: Path | None = None, times: Sequence[float] | Non
         chosen = [min(dumps, key=lambda tp, t=t: abs(tp[0] - t)) for t in times]
     width = run.scene.channel.width
     lens = run.scene.kind == "lens"
+    if run.scene.periodic:
+        return _plot_cell(run, chosen, path)
     fig, ax = plt.subplots(figsize=(6, 4.2) if lens else (9, 3.6))
     colors = plt.cm.viridis(np.linspace(0, 0.9, len(chosen)))
     for (t, p), c in zip(chosen, colors, strict=False):
@@ -94,8 +111,56 @@ def plot_shapes(run: Run, path: Path | None = None, times: Sequence[float] | Non
     return path
 
 
+def _plot_cell(run: Run, chosen: list[tuple[float, Path]], path: Path | None) -> Path:
+    """A periodic cell's films at its last chosen dump, the cell drawn (sheared as it is)."""
+    t, p = chosen[-1]
+    d = parse_dump(p)
+    fig, ax = plt.subplots(figsize=(6, 6))
+    for poly in _in_cell(bubble_polygons(d), d).values():
+        ax.plot(*np.vstack([poly, poly[:1]]).T, color="k", lw=0.8)
+    _draw_cell(ax, d)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x")
+    ax.set_ylabel("y")
+    sc = run.scene
+    strain = d.parameters.get("shear_strain", 0.0)
+    ax.set_title(f"{sc.kind} foam, periodic cell, t = {t:.3g}"
+                 + (f", strain {strain:.3g}" if sc.shear is not None else ""))
+    ax.legend(loc="upper right", fontsize=8)
+    path = path or run.path / "shapes.png"
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+    return path
+
+
+def _in_cell(polys: dict[int, np.ndarray], dump: Dump) -> dict[int, np.ndarray]:
+    """Each bubble's outline moved by whole periods so that its mean point is in the
+    cell."""
+    from .dump import torus_periods
+
+    per = torus_periods(dump)
+    out = {}
+    for k, p in polys.items():
+        s = np.linalg.solve(per, p.mean(axis=0))
+        out[k] = p - per @ np.floor(s)
+    return out
+
+
+def _draw_cell(ax: plt.Axes, dump: Dump) -> None:
+    from .dump import torus_periods
+
+    a, b = torus_periods(dump).T
+    cell = np.array([[0, 0], a, a + b, b, [0, 0]])
+    ax.plot(cell[:, 0], cell[:, 1], color="tab:red", lw=1, ls="--", label="periodic cell")
+
+
 def _foam_title(sc) -> str:
     f = sc.foam
+    if f.kind == "hexagonal":
+        return f"hexagonal foam of {f.columns} x {f.rows} bubbles, A = {f.bubble_area:g}"
+    if sc.periodic and f.kind == "random":
+        return f"random foam of {f.bubbles} bubbles (periodic)"
     n = f.bubbles if f.kind in ("bamboo", "staircase") else len(f.polygons) or f.file
     return f"{f.kind} of {n} bubbles" + (f", A = {f.bubble_area:g}"
                                          if f.kind in ("bamboo", "staircase") else "")
@@ -109,6 +174,9 @@ def plot_timeseries(run: Run, path: Path | None = None) -> Path:
         raise ValueError(f"{run.path}: empty time series")
     labels = {"height": "height h", "phi": "turning angle phi (rad)",
               "drive_pressure": "driving pressure P_d"}
+    if "stress_xy" in ts.columns:  # a periodic cell: its stress (against the strain)
+        labels.update(stress_xy="shear stress sigma_xy",
+                      stress_xx="normal stress sigma_xx", energy="film length E")
     panels = [(c, labels[c]) for c in labels if c in ts.columns]
     borders = [c for c in ts.columns if c.startswith("border_area_")]
     if run.scene.kind != "lens" and borders:
@@ -124,7 +192,7 @@ def plot_timeseries(run: Run, path: Path | None = None) -> Path:
             ax.plot(ts["t"], ts[col], lw=1)
         ax.set_ylabel(lab)
         ax.grid(alpha=0.3)
-    axes[-1].set_xlabel("t")
+    axes[-1].set_xlabel("strain" if "strain" in ts.columns else "t")
     s = run.summary
     axes[0].set_title(f"status: {s.get('status', '?')}, t_end = {s.get('t_end', 0):.3g}")
     fig.tight_layout()
@@ -135,8 +203,12 @@ def plot_timeseries(run: Run, path: Path | None = None) -> Path:
 
 
 def bubble_polygons(dump: Dump) -> dict[int, np.ndarray]:
-    """Each body's outline (its facet loop) as an (N, 2) array, by body id."""
+    """Each body's outline (its facet loop) as an (N, 2) array, by body id; on a torus
+    walked along the edges' vectors from its first corner (one unwrapped outline)."""
+    from .dump import edge_vectors
+
     v, e, f = dump.vertices, dump.edges, dump.facets
+    vec = edge_vectors(dump) if dump.header.torus else None
     out = {}
     for bid, body in dump.bodies.iterrows():
         pts = []
@@ -145,9 +217,12 @@ def bubble_polygons(dump: Dump) -> dict[int, np.ndarray]:
             loop = loop if fid > 0 else [-x for x in reversed(loop)]
             for ed in loop:
                 row = e.loc[abs(ed)]
-                pts.append(v.loc[row["v1"] if ed > 0 else row["v2"], ["x", "y"]]
-                           .to_numpy(float))
-        out[int(bid)] = np.array(pts)
+                if vec is None or not pts:
+                    pts.append(v.loc[row["v1"] if ed > 0 else row["v2"], ["x", "y"]]
+                               .to_numpy(float))
+                if vec is not None:
+                    pts.append(pts[-1] + np.sign(ed) * vec.loc[abs(ed)].to_numpy(float))
+        out[int(bid)] = np.array(pts[:-1] if vec is not None else pts)
     return out
 
 
@@ -171,10 +246,15 @@ def plot_foam(run: Run, path: Path | None = None, t: float | None = None,
     values = {r.id: float(at.loc[r.number, color_by]) for r in topo.bubbles
               if r.number in at.index}
     width = run.scene.channel.width
+    if dump.header.torus:
+        polys = _in_cell(polys, dump)
     xs = np.concatenate([p[:, 0] for p in polys.values()] or [np.array([0.0, width])])
-    fig, ax = plt.subplots(figsize=page_figsize(float(xs.min()) - 0.05 * width,
-                                                float(xs.max()) + 0.05 * width, width),
-                           layout="constrained")
+    if dump.header.torus:
+        fig, ax = plt.subplots(figsize=(7, 6), layout="constrained")
+    else:
+        fig, ax = plt.subplots(figsize=page_figsize(float(xs.min()) - 0.05 * width,
+                                                    float(xs.max()) + 0.05 * width, width),
+                               layout="constrained")
     cmap = plt.cm.viridis if color_by == "pressure" else plt.cm.tab10
     if values:
         lo, hi = min(values.values()), max(values.values())
@@ -192,9 +272,14 @@ def plot_foam(run: Run, path: Path | None = None, t: float | None = None,
     for r in topo.borders:
         if r.id in polys:
             ax.fill(polys[r.id][:, 0], polys[r.id][:, 1], color="0.75")
-    draw_films(ax, dump, color="k", lw=0.9)
-    ax.axhline(0, color="0.3", lw=3)
-    ax.axhline(width, color="0.3", lw=3)
+    if dump.header.torus:  # each bubble's outline (its films) in the cell
+        for poly in polys.values():
+            ax.plot(*np.vstack([poly, poly[:1]]).T, color="k", lw=0.7)
+        _draw_cell(ax, dump)
+    else:
+        draw_films(ax, dump, color="k", lw=0.9)
+        ax.axhline(0, color="0.3", lw=3)
+        ax.axhline(width, color="0.3", lw=3)
     ax.set_aspect("equal")
     ax.set_xlabel("x")
     ax.set_ylabel("y")

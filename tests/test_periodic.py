@@ -1,0 +1,175 @@
+"""Foams in a doubly periodic cell (Evolver's torus): the builders, the scene's checks, and
+with the real Evolver the exact results of a periodic foam (Euler, the hexagonal foam's
+angles, pressures and shear modulus, an imported torus datafile relaxed, the stress against
+the energy's strain derivative)."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from evolver_wrap.analysis import corner_angles
+from evolver_wrap.builders.periodic import (
+    Cell,
+    hexagonal_polygons,
+    hexagonal_shear_modulus,
+    periodic_graph,
+    periodic_mesh,
+    random_polygons,
+    torus_datafile,
+)
+from evolver_wrap.dump import parse_dump
+from evolver_wrap.effects import select
+from evolver_wrap.render import build, render
+from evolver_wrap.run import run
+from evolver_wrap.scene import Scene, SceneError
+
+GRAIN = Path("/usr/share/doc/evolver/examples/100grain.fe")
+needs_grain = pytest.mark.skipif(not GRAIN.exists(), reason="Surface Evolver's examples "
+                                 "(Debian evolver-doc) are not installed")
+
+
+def hexagonal(**extra) -> Scene:
+    return Scene.from_dict({"domain": {"kind": "periodic"},
+                            "foam": {"kind": "hexagonal", "bubble_area": 0.1, "columns": 4,
+                                     "rows": 4, **extra.pop("foam", {})}, **extra})
+
+
+def euler_mean_sides(polys, cell) -> float:
+    """Mean number of films per bubble of a built periodic foam."""
+    g = periodic_graph(polys, cell)
+    _, films = periodic_mesh(g, 0.02)
+    return 2 * len(films) / len(polys)
+
+
+# ---------------------------------------------------------------- builders (no Evolver)
+@pytest.mark.parametrize("orientation", [0.0, 17.0, 90.0])
+def test_hexagonal_foam_fills_its_cell_with_hexagons(orientation):
+    polys, cell = hexagonal_polygons(0.1, 4, 6, orientation)
+    assert len(polys) == 24
+    assert cell.area == pytest.approx(24 * 0.1, rel=1e-12)
+    g = periodic_graph(polys, cell)
+    assert len(g.films) == 72 and len({f[0] for f in g.films} | {f[1] for f in g.films}) == 48
+    m, films = periodic_mesh(g, 0.02)
+    # a closed trivalent graph on the torus: E - V = F - J (films less junctions)
+    assert len(m.edges) - len(m.vertices) == len(films) - 48
+    assert euler_mean_sides(polys, cell) == 6
+
+
+@pytest.mark.parametrize("seed, polydispersity", [(1, 0.0), (2, 0.3), (7, 0.5)])
+def test_random_periodic_foam_tiles_the_cell_and_has_six_sides_on_average(seed,
+                                                                          polydispersity):
+    cell = Cell.rectangle(1.5, 1.0)
+    polys = random_polygons(60, cell, seed, polydispersity)
+    areas = [abs(0.5 * sum(p[i][0] * p[i - 1][1] - p[i - 1][0] * p[i][1]
+                           for i in range(len(p)))) for p in polys]
+    assert sum(areas) == pytest.approx(1.5, rel=1e-9)
+    if polydispersity:
+        assert np.std(areas) / np.mean(areas) > 0.5 * polydispersity
+    assert euler_mean_sides(polys, cell) == 6
+    again = random_polygons(60, cell, seed, polydispersity)
+    assert np.allclose(np.array(polys[0]), np.array(again[0]))  # a seed is one foam
+
+
+@needs_grain
+def test_evolvers_own_torus_foam_is_read_with_its_cell():
+    polys, cell = torus_datafile(GRAIN)
+    assert len(polys) == 100 and cell.area == pytest.approx(1.0)
+    assert euler_mean_sides(polys, cell) == 6
+
+
+def test_polygons_that_do_not_tile_the_cell_are_refused():
+    polys, cell = hexagonal_polygons(0.1, 4, 4)
+    with pytest.raises(SceneError, match="tile the periodic cell"):
+        periodic_graph(polys[:-1], cell)
+
+
+@pytest.mark.parametrize("data, match", [
+    ({"domain": {"kind": "periodic_channel", "length": 2.0}}, "not built yet"),
+    ({"domain": {"kind": "torus"}}, "domain.kind"),
+    ({"foam": {"kind": "hexagonal", "rows": 5}, "domain": {"kind": "periodic"}},
+     r"foam.rows = 5.*even"),
+    ({"foam": {"kind": "hexagonal"}}, "set \\[domain\\] kind = 'periodic'"),
+    ({"foam": {"kind": "hexagonal", "columns": 1}, "domain": {"kind": "periodic"}},
+     r"foam.columns = 1.*in \[2, 64\]"),
+    ({"foam": {"kind": "random", "bubbles": 50}, "domain": {"kind": "periodic"}},
+     r"domain.length = 0.*> 0"),
+    ({"foam": {"kind": "hexagonal"}, "domain": {"kind": "periodic", "length": 2.0}},
+     "domain.length: not used with a hexagonal foam"),
+    ({"foam": {"kind": "hexagonal"}, "domain": {"kind": "periodic"},
+      "shear": {"strain_step": 0.5, "strain_max": 1.0}}, r"shear.strain_step = 0.5.*\(0, 0.1\]"),
+    ({"foam": {"kind": "hexagonal"}, "domain": {"kind": "periodic"},
+      "shear": {"rate": 1.0}}, "shear.rate: shearing at a rate is not built yet"),
+    ({"foam": {"kind": "random", "bubbles": 20}, "shear": {"strain_step": 0.01,
+                                                           "strain_max": 0.1}},
+     r"\[shear\]: only for a periodic cell"),
+    ({"foam": {"kind": "hexagonal"}, "domain": {"kind": "periodic"},
+      "drive": {"velocity": 1.0}}, "not built yet"),
+])
+def test_bad_periodic_scenes_are_refused_naming_the_key(data, match):
+    with pytest.raises(SceneError, match=match):
+        Scene.from_dict(data)
+
+
+def test_a_periodic_cell_renders_a_torus_and_only_what_it_needs():
+    static = hexagonal()
+    r = render(static)
+    assert "TORUS_FILLED" in r.datafile and "PERIODS" in r.datafile
+    assert "constraint" not in r.datafile.split("vertices")[1]  # no walls
+    assert "shear" not in select(static, build(static)[0]).blocks
+    assert "compute_forces" not in r.script and "t1_edgeswap" not in r.script  # no stepping
+    sheared = hexagonal(shear={"strain_step": 0.002, "strain_max": 0.004})
+    assert "shear" in select(sheared, build(sheared)[0]).blocks
+    assert "run_shear()" in render(sheared).script
+    # every scene of before keeps its hash (the domain is written only when periodic)
+    assert "domain" not in Scene.from_dict({"foam": {"kind": "random", "bubbles": 20}}).to_dict()
+
+
+# ---------------------------------------------------------------- the real Evolver
+def _dumps(r):
+    return [parse_dump(p) for _, p in r.dumps()]
+
+
+@pytest.mark.evolver
+def test_hexagonal_foam_static_angles_pressures_and_shear_modulus(tmp_path):
+    """A small quasi-static strain of the relaxed honeycomb: every junction at 120 degrees,
+    every pressure equal, every area kept, <n> = 6, and sigma_xy / strain = G exactly."""
+    scene = hexagonal(shear={"strain_step": 0.002, "strain_max": 0.004})
+    r = run(scene, out=tmp_path / "hex")
+    ts = r.timeseries
+    assert r.summary["status"] == "static" and r.summary["mean_sides"] == 6
+    g_exact = hexagonal_shear_modulus(0.1)
+    assert ts["stress_xy"].iloc[0] == pytest.approx(0.0, abs=1e-9)
+    modulus = (ts["stress_xy"] / ts["strain"]).iloc[1:]
+    assert np.allclose(modulus, g_exact, rtol=5e-3), (modulus.tolist(), g_exact)
+    # the energy rises as G A strain^2 / 2 (the stress is the energy's strain derivative)
+    de = (ts["energy"] - ts["energy"].iloc[0]).iloc[1:]
+    assert np.allclose(de, 0.5 * g_exact * 1.6 * ts["strain"].iloc[1:] ** 2, rtol=5e-3)
+    for d in _dumps(r):
+        err = corner_angles(d)["error"].abs()
+        assert err.max() < 1e-3 * 2 * math.pi / 3, err.max()
+    first = r.bubbles[r.bubbles["t"] == 0]
+    assert first["pressure"].abs().max() < 1e-6  # equal, and the gauge: mean 0
+    assert (r.bubbles["area"] - 0.1).abs().max() < 1e-9
+    assert r.summary["n_t1"] == 0
+
+
+@needs_grain
+@pytest.mark.evolver
+def test_evolvers_100grain_foam_imported_and_relaxed(tmp_path):
+    scene = Scene.from_dict({"domain": {"kind": "periodic"},
+                             "foam": {"kind": "polygons", "file": str(GRAIN)}})
+    r = run(scene, out=tmp_path / "grain")
+    assert r.summary["status"] == "static" and r.summary["n_bubbles"] == 100
+    polys, _ = torus_datafile(GRAIN)
+    built = {b.number: b.area for b in r.topology.bubbles}
+    final = r.bubbles[r.bubbles["t"] == r.bubbles["t"].max()].set_index("bubble")
+    assert max(abs(final.loc[k, "area"] - a) for k, a in built.items()) < 1e-9
+    for d in _dumps(r):
+        # the tangents at the junctions: the films are circular arcs (corner_rule "arc")
+        err = corner_angles(d, corner_rule="arc")["error"].abs()
+        assert err.max() < 0.01, err.max()
+    assert (r.bubbles.groupby("t")["n_sides"].mean() == 6).all()  # Euler on the torus
