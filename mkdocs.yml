@@ -56,6 +56,7 @@ nav:
   - Sweeps and clusters: sweeps.md
   - Reproducing the paper: reproducing.md
   - Coarsening: coarsening.md
+  - Periodic cells and shear: periodic.md
   - Your own Evolver model: models.md
   - The engine:
       - How the pieces fit: engine.md

@@ -26,7 +26,7 @@ ROOT = Path(__file__).resolve().parents[1]
 SECTIONS = (("channel", "Channel"), ("lens", "Lens"), ("foam", "Foam"),
             ("obstacle", "Obstacle"), ("drive", "Drive"),
             ("plateau_borders", "PlateauBorders"), ("diffusion", "Diffusion"),
-            ("numerics", "Numerics"))
+            ("domain", "Domain"), ("shear", "Shear"), ("numerics", "Numerics"))
 SECTION_TEXT = {
     "channel": "The channel: walls at y = 0 and y = H. Lengths are in units of H.",
     "lens": "The lens bubble on the lower wall (a scene with `[lens]` and no `[foam]` is "
@@ -40,6 +40,10 @@ SECTION_TEXT = {
                        "`area_ratio = 0`, for a dry foam.",
     "diffusion": "Gas diffusion through the films between bubbles (coarsening, dry foams); "
                  "with no `[drive]` the foam is stepped at rest (docs: coarsening.md).",
+    "domain": "Where the foam lives: the channel (the default), or a doubly periodic cell "
+              "(Evolver's torus; docs: periodic.md).",
+    "shear": "Quasi-static simple shear of a periodic cell by its period offset "
+             "(Lees-Edwards); the time series' clock is the strain (docs: periodic.md).",
     "numerics": "The numerical protocol. `preset` sets the keys of its table below; keys "
                 "set beside it override the preset's.",
 }

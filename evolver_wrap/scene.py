@@ -280,9 +280,9 @@ class Domain:
     y = H, period ``length`` in x). A hexagonal foam or a torus datafile sets its own
     cell."""
 
-    kind: str = "channel"
-    length: float = 0.0  #: the period in x
-    width: float = 0.0  #: periodic: the period in y
+    kind: str = "channel"  #: "channel" | "periodic" | "periodic_channel"
+    length: float = 0.0  #: periodic: the period in x (random and polygons foams)
+    width: float = 0.0  #: periodic: the period in y (random and polygons foams)
 
 
 @dataclass(frozen=True)
@@ -290,9 +290,9 @@ class Shear:
     """Simple shear of a periodic cell by its period offset (Lees-Edwards): quasi-static
     steps of ``strain_step`` up to ``strain_max``, each followed by minimisation."""
 
-    strain_step: float = 0.0
-    strain_max: float = 0.0
-    rate: float = 0.0  #: a strain rate (sheared in time)
+    strain_step: float = 0.0  #: the strain of each quasi-static step
+    strain_max: float = 0.0  #: the strain the shear ends at
+    rate: float = 0.0  #: a strain rate (sheared in time: not built yet, must be 0)
 
 
 @dataclass(frozen=True)

@@ -69,7 +69,7 @@ def accepted_keys() -> set[str]:
     """Every section.key a scene accepts, as the scene's own error message lists them."""
     keys = set()
     for section in ("channel", "lens", "foam", "obstacle", "drive", "plateau_borders",
-                    "numerics"):
+                    "diffusion", "domain", "shear", "numerics"):
         with pytest.raises(SceneError) as err:
             Scene.from_dict({section: {"no_such_key": 1}})
         listed = re.search(r"allowed in \[\w+\]: \[(.*?)\]", str(err.value)).group(1)

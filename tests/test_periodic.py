@@ -173,3 +173,26 @@ def test_evolvers_100grain_foam_imported_and_relaxed(tmp_path):
         err = corner_angles(d, corner_rule="arc")["error"].abs()
         assert err.max() < 0.01, err.max()
     assert (r.bubbles.groupby("t")["n_sides"].mean() == 6).all()  # Euler on the torus
+
+
+@pytest.mark.evolver
+def test_random_foam_stress_is_the_strain_derivative_of_its_energy(tmp_path):
+    """sigma_xy from the films equals (1/A) dE/d(strain) by central differences of the
+    total film length at fixed areas, at five strains (100 bubbles, quasi-static)."""
+    scene = Scene.from_dict({"domain": {"kind": "periodic", "length": 1.0, "width": 1.0},
+                             "foam": {"kind": "random", "bubbles": 100, "seed": 1,
+                                      "polydispersity": 0.3},
+                             "shear": {"strain_step": 0.005, "strain_max": 0.03}})
+    r = run(scene, out=tmp_path / "random")
+    ts = r.timeseries
+    assert r.summary["status"] == "static" and r.summary["n_t1"] == 0
+    assert len(ts) == 7 and np.allclose(ts["strain"], np.arange(7) * 0.005)
+    area = ts["cell_area"].iloc[0]
+    h = 0.005
+    de = (ts["energy"].to_numpy()[2:] - ts["energy"].to_numpy()[:-2]) / (2 * h * area)
+    sigma = ts["stress_xy"].to_numpy()[1:-1]
+    # within 1e-3 of the largest shear stress (measured: 1.5e-5 against 0.14)
+    assert np.abs(sigma - de).max() < 1e-3 * np.abs(ts["stress_xy"]).max(), (sigma, de)
+    assert (r.bubbles.groupby("t")["n_sides"].mean() == 6).all()
+    drift = r.bubbles.groupby("bubble")["area"].agg(lambda a: a.max() - a.min())
+    assert drift.max() < 1e-9
