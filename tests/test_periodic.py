@@ -9,8 +9,10 @@ import math
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pytest
 
+from evolver_wrap import honeycomb
 from evolver_wrap.analysis import corner_angles
 from evolver_wrap.builders.periodic import (
     Cell,
@@ -134,27 +136,45 @@ def _dumps(r):
 
 
 @pytest.mark.evolver
-def test_hexagonal_foam_static_angles_pressures_and_shear_modulus(tmp_path):
-    """A small quasi-static strain of the relaxed honeycomb: every junction at 120 degrees,
-    every pressure equal, every area kept, <n> = 6, and sigma_xy / strain = G exactly."""
-    scene = hexagonal(shear={"strain_step": 0.002, "strain_max": 0.004})
+def test_hexagonal_foam_sheared_through_its_first_t1_as_princen(tmp_path):
+    """The relaxed honeycomb (4 x 4, A = 0.1): every junction at 120 degrees, every
+    pressure equal, <n> = 6; sheared quasi-statically in steps of 0.1: sigma_xy / strain at
+    the first step is G = gamma / (2 sqrt(3) l) within 0.5 %, the stress follows the exact
+    straight-film curve (honeycomb.py) up to the first T1, all 16 bubbles' films between the
+    same pair of sides swap in the step where that film passes t1_length, and the foam is a
+    honeycomb again: its stress vanishes at the strain 2 / sqrt(3) of the exact curve's
+    T1."""
+    scene = hexagonal(shear={"strain_step": 0.1, "strain_max": 1.3})
     r = run(scene, out=tmp_path / "hex")
-    ts = r.timeseries
+    ts = r.timeseries.set_index("strain")
     assert r.summary["status"] == "static" and r.summary["mean_sides"] == 6
     g_exact = hexagonal_shear_modulus(0.1)
     assert ts["stress_xy"].iloc[0] == pytest.approx(0.0, abs=1e-9)
-    modulus = (ts["stress_xy"] / ts["strain"]).iloc[1:]
-    assert np.allclose(modulus, g_exact, rtol=5e-3), (modulus.tolist(), g_exact)
-    # the energy rises as G A strain^2 / 2 (the stress is the energy's strain derivative)
-    de = (ts["energy"] - ts["energy"].iloc[0]).iloc[1:]
-    assert np.allclose(de, 0.5 * g_exact * 1.6 * ts["strain"].iloc[1:] ** 2, rtol=5e-3)
-    for d in _dumps(r):
-        err = corner_angles(d)["error"].abs()
-        assert err.max() < 1e-3 * 2 * math.pi / 3, err.max()
-    first = r.bubbles[r.bubbles["t"] == 0]
-    assert first["pressure"].abs().max() < 1e-6  # equal, and the gauge: mean 0
-    assert (r.bubbles["area"] - 0.1).abs().max() < 1e-9
-    assert r.summary["n_t1"] == 0
+    assert ts.loc[0.1, "stress_xy"] / 0.1 == pytest.approx(g_exact, rel=5e-3)
+    t1_length = scene.numerics.t1_threshold
+    elastic = [e for e in ts.index if min(honeycomb.film_lengths(0.1, e)) > t1_length]
+    assert elastic[-1] == pytest.approx(1.0)
+    for e in elastic:
+        exact = honeycomb.state(0.1, e)
+        assert ts.loc[e, "stress_xy"] == pytest.approx(exact.stress_xy, rel=1e-5, abs=1e-9)
+        assert ts.loc[e, "energy"] == pytest.approx(16 * exact.energy, rel=1e-7)
+    t1 = pd.read_csv(r.path / "t1.csv")
+    assert len(t1) == 16 and np.allclose(t1["t"], 1.1)
+    # after the T1s: a honeycomb again, stress free at the exact first-T1 strain
+    e_t1 = honeycomb.first_t1_strain(0.1)
+    assert e_t1 == pytest.approx(2 / math.sqrt(3), rel=1e-9)
+    slope = (ts.loc[1.3, "stress_xy"] - ts.loc[1.2, "stress_xy"]) / 0.1
+    assert slope == pytest.approx(g_exact, rel=0.02)
+    assert 1.2 - ts.loc[1.2, "stress_xy"] / slope == pytest.approx(e_t1, abs=2e-3)
+    first = parse_dump(r.dumps()[0][1])
+    assert corner_angles(first)["error"].abs().max() < 1e-6
+    at0 = r.bubbles[r.bubbles["t"] == 0]
+    assert at0["pressure"].abs().max() < 1e-6  # equal, and the gauge: mean 0
+    # areas: kept to rounding, and to 1e-8 at the step of the T1s (the gradient rounds
+    # after a swap end short of Newton's convergence; measured 9.4e-9)
+    err = (r.bubbles["area"] - 0.1).abs().groupby(r.bubbles["t"]).max()
+    assert err.drop(1.1).max() < 1e-12 and err.max() < 1e-8, err
+    assert (r.bubbles.groupby("t")["n_sides"].mean() == 6).all()  # Euler, after T1s too
 
 
 @needs_grain
