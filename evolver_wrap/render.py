@@ -49,6 +49,8 @@ DYNAMIC_VERTEX_REALS = ["fx", "fy", "cx", "cy", "lsum", "nx", "ny", "ww", "kn", 
 
 #: ... and those of the semi-implicit step (numerics.method = "implicit").
 IMPLICIT_VERTEX_REALS = ["iu", "iz", "itau"]
+#: ... and on the torus the vector from each film point to the next (curvature.cmd).
+TORUS_IMPLICIT_REALS = ["nxdx", "nxdy"]
 #: Points per film the implicit solve can hold (its work arrays).
 IMPLICIT_MAX_POINTS = 20000
 
@@ -166,6 +168,7 @@ def render(scene: Scene) -> Rendered:
         "effect_globals": effects.globals,
         "binary_hint": f"evolver-nox-{n.precision}",
         "vertex_work_reals": (DYNAMIC_VERTEX_REALS + (IMPLICIT_VERTEX_REALS if implicit else [])
+                              + (TORUS_IMPLICIT_REALS if implicit and scene.periodic else [])
                               if scene.dynamic else []),
         "extrapolated": scene.numerics.corner_rule == "extrapolated",
         "border_scale": border_segment_scale(scene),

@@ -292,7 +292,7 @@ class Shear:
 
     strain_step: float = 0.0  #: the strain of each quasi-static step
     strain_max: float = 0.0  #: the strain the shear ends at
-    rate: float = 0.0  #: a strain rate (sheared in time: not built yet, must be 0)
+    rate: float = 0.0  #: a strain rate: sheared in time to numerics.t_max (viscous froth)
 
 
 @dataclass(frozen=True)
@@ -509,8 +509,10 @@ class Scene:
                                  f"{sorted(f'obstacle.{k}' for k in set(allowed) - set(values))})")
             kwargs = {k: _coerce(f"{name}.{k}", v, allowed[k].type) for k, v in values.items()}
             parts[name] = kind(**kwargs)
-        if "drive" not in parts:  # a static scene; one that coarsens is stepped at rest
-            parts["drive"] = Drive(velocity=0.0) if "diffusion" in parts else None
+        if "drive" not in parts:  # a static scene; one that coarsens is stepped at rest,
+            # one sheared at a rate is stepped in time
+            stepped = "diffusion" in parts or ("shear" in parts and parts["shear"].rate)
+            parts["drive"] = Drive(velocity=0.0) if stepped else None
         kind = parts["foam"].kind if "foam" in parts else "lens"
         if kind != "lens" and "lens" in data:
             raise SceneError(f"{source}: [lens] is only for foam.kind = 'lens' (this scene's "
@@ -608,10 +610,10 @@ class Scene:
                              "(plateau_borders.area_ratio = 0)")
         if self.obstacle is not None:
             raise SceneError("[obstacle]: not in a periodic cell")
-        if self.drive is not None:
-            raise SceneError("[drive] or [diffusion] in a periodic cell: not built yet (a "
-                             "periodic cell is relaxed, or sheared quasi-statically with "
-                             "[shear])")
+        if self.drive is not None and self.drive.velocity != 0:
+            raise SceneError(f"drive.velocity = {self.drive.velocity!r}: a periodic cell has "
+                             "no driving bubble; allowed 0 (the foam stepped at rest), or "
+                             "shear it ([shear] rate)")
         own_cell = self.kind == "hexagonal" or bool(self.foam.file)
         for key in ("length", "width"):
             value = getattr(d, key)
@@ -626,9 +628,14 @@ class Scene:
         if self.shear is not None:
             sh = self.shear
             if sh.rate:
-                raise SceneError("shear.rate: shearing at a rate is not built yet; shear "
-                                 "quasi-statically with shear.strain_step and "
-                                 "shear.strain_max")
+                _check("shear.rate", sh.rate, 0 < abs(sh.rate) <= 100 and math.isfinite(sh.rate),
+                       "in [-100, 100], not 0 (the strain rate; 0: shear quasi-statically "
+                       "with shear.strain_step)")
+                for key in ("strain_step", "strain_max"):
+                    if getattr(sh, key):
+                        raise SceneError(f"shear.{key}: for quasi-static shear; a shear at a "
+                                         "rate runs to numerics.t_max (strain = rate * t)")
+                return
             _check("shear.strain_step", sh.strain_step, 0 < sh.strain_step <= 0.1,
                    "in (0, 0.1]")
             _check("shear.strain_max", sh.strain_max,
