@@ -124,7 +124,7 @@ def summarise(ts: pd.DataFrame, scene: Scene, status: str, reason: str, *, steps
         out.update(per_bubble)
     if drifts_all:
         out["area_drift_max"] = max(drifts_all)
-    if scene.drive is not None and len(ts) > 1:
+    if scene.drive is not None and len(ts) > 1 and "drive_area" in ts.columns:
         target = scene.drive.velocity * scene.channel.width
         measured = rate(t, ts["drive_area"].to_numpy())
         out["drive_area_rate"] = measured
