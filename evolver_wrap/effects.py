@@ -20,7 +20,7 @@ Hook points (each a list of procedures, called in ``order``):
   back what ``before_move`` kept and sets ``step_ok := 0``), and the move is taken again;
   the stepper renders this loop only where some effect fills ``check_step`` (the adaptive
   step).
-* ``topology_change``: each step, after the move is accepted: T1s.
+* ``topology_change``: each step, after the move is accepted: T2s, then T1s.
 * ``after_step``: each step, last, with the clock advanced: the next step's size.
 * ``stop``: after each report: the stop tests (guards, detachment, steady state). The first
   always runs; the others run while the run goes on (``status_code == 0``).
@@ -101,6 +101,14 @@ def _t1_log(out: Path, scene: Scene) -> dict[str, Any]:
     return write_t1_log(out, out / LOG_FILE, topology_of(out))
 
 
+def _t2_log(out: Path, scene: Scene) -> dict[str, Any]:
+    """t2.csv and n_t2 (t1.py)."""
+    from .rundir import LOG_FILE, topology_of
+    from .t1 import write_t2_log
+
+    return write_t2_log(out, out / LOG_FILE, topology_of(out))
+
+
 def _obstacle_drag(out: Path, scene: Scene) -> dict[str, Any]:
     """obstacle_drag, obstacle_lift over the last window (obstacle.py)."""
     from .obstacle import drag_fields
@@ -172,6 +180,10 @@ EFFECTS: tuple[Effect, ...] = (
     Effect("t1", "interior T1s and the T1 bookkeeping",
            needed=lambda s, t: rearranges(s), globals=True,
            hooks=(Hook("topology_change", "check_t1"),), after_run=_t1_log),
+    Effect("t2", "T2s: a bubble that shrinks away by diffusion is removed (coarsening)",
+           needed=lambda s, t: s.diffusion is not None and rearranges(s), globals=True,
+           hooks=(Hook("topology_change", "check_t2", 10),), declares=("region_gone",),
+           after_run=_t2_log),
     Effect("adaptive", "the error-controlled time step (numerics.dt_tolerance > 0)",
            needed=_dynamic(lambda s, t: s.numerics.dt_tolerance > 0), globals=True,
            hooks=(Hook("before_move", "adapt_save"), Hook("area_rates", "adapt_rates", 0),

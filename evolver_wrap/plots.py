@@ -135,10 +135,13 @@ def plot_timeseries(run: Run, path: Path | None = None) -> Path:
 
 
 def bubble_polygons(dump: Dump) -> dict[int, np.ndarray]:
-    """Each body's outline (its facet loop) as an (N, 2) array, by body id."""
+    """Each body's outline (its facet loop) as an (N, 2) array, by body id (a body with
+    no facet, a bubble a T2 removed, has none)."""
     v, e, f = dump.vertices, dump.edges, dump.facets
     out = {}
     for bid, body in dump.bodies.iterrows():
+        if len(body["facets"]) == 0:
+            continue
         pts = []
         for fid in body["facets"]:
             loop = f.loc[abs(fid), "edges"]

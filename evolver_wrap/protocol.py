@@ -108,6 +108,9 @@ LINES: dict[str, LineKind] = {k.tag: k for k in (
     _kind("T1", T1_FIELDS, defaults={"t_vanish": -1.0},
           doc="a topological change (t1.py: the T1 log)"),
     _kind("T1REFUSED", "t note:rest", doc="a T1 that Evolver refused"),
+    _kind("T2", "t:float:%.17g bubble:int x:float:%.17g y:float:%.17g "
+          "area_before:float:%.17g",
+          doc="a bubble shrank away and was removed (t1.py: the T2 log)"),
     _kind("MINIMISE", "note:rest", doc="the static minimisation's diagnostics"),
     _kind("OBSTACLE_T1", "note:rest", doc="a T1 at the obstacle that went wrong"),
     _kind("QS", "force_x:float:%.15g force_y:float:%.15g drive_pressure:float:%.15g",

@@ -243,6 +243,9 @@ class Diffusion:
     gas are impermeable (docs/coarsening.md)."""
 
     coefficient: float = 0.0  #: kappa, >= 0
+    #: a bubble shrinking away is removed (a T2) when its area falls below this fraction of
+    #: the bubbles' mean area (docs/coarsening.md)
+    t2_fraction: float = 0.002
 
 
 @dataclass(frozen=True)
@@ -605,6 +608,9 @@ class Scene:
         if self.diffusion is not None:
             k = self.diffusion.coefficient
             _check("diffusion.coefficient", k, 0 <= k <= 10 and math.isfinite(k), "in [0, 10]")
+            f2 = self.diffusion.t2_fraction
+            _check("diffusion.t2_fraction", f2, 0 < f2 <= 0.1 and math.isfinite(f2),
+                   "in (0, 0.1] (of the bubbles' mean area)")
             if self.wet:
                 raise SceneError("[diffusion]: dry foams only (plateau_borders.area_ratio = 0): "
                                  "gas diffusion through Plateau borders is not written")

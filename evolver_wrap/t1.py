@@ -1,5 +1,7 @@
-"""The T1 log of a run: every topological change the script made (the ``T1 ...`` lines of
-``evolver.log``, printed by the t1 block) as ``t1.csv``, and their number for the summary.
+"""The T1 and T2 logs of a run: every topological change the script made (the ``T1 ...``
+lines of ``evolver.log``, printed by the t1 block) as ``t1.csv``, every bubble that shrank
+away (the ``T2 ...`` lines, printed by the t2 block) as ``t2.csv``, and their numbers for
+the summary.
 
 A line ``T1 t kind x y film left_before right_before left_after right_after t_vanish`` gives
 the time, the kind, the place, a film id and the regions (body ids, 0 the downstream gas; a
@@ -31,6 +33,10 @@ from .files import atomic_write_text
 from .topology import Topology
 
 T1_FILE = "t1.csv"
+T2_FILE = "t2.csv"
+#: t2.csv: the time (the state after the step that removed it), the bubble's number, where
+#: its junctions merged, and the area it had then (gas gone to no one)
+T2_COLUMNS = ["t", "bubble", "x", "y", "area_before"]
 #: Names of the boundary constraints in t1.csv (boundaries.py: y = 0, y = H, the obstacle).
 BOUNDARY_NAMES = {BOTTOM.constraint: "wall_bottom", TOP.constraint: "wall_top",
                   OBSTACLE.constraint: "obstacle"}
@@ -69,13 +75,8 @@ def write_t1_log(out: Path, log: Path, topo: Topology | None) -> dict[str, Any]:
     ``t_first_t1`` (the time of the first change) and ``t_first_t1_vanish`` (its film's
     extrapolated vanishing time: independent of the threshold ``t1_length``), null with a
     reason when there is none."""
-    text = log.read_text(errors="replace") if log.exists() else ""
-    rows, refused = parse_t1_lines(text.splitlines(), topo)
-    buf = io.StringIO()
-    w = csv.DictWriter(buf, fieldnames=T1_COLUMNS, lineterminator="\n")
-    w.writeheader()
-    w.writerows(rows)
-    atomic_write_text(out / T1_FILE, buf.getvalue())
+    rows, refused = parse_t1_lines(_log_lines(log), topo)
+    _write_rows(out / T1_FILE, T1_COLUMNS, rows)
     first_row = min(rows, key=lambda r: r["t"], default=None)
     first = first_row["t"] if first_row else None
     vanish = first_row["t_vanish"] if first_row else None
@@ -88,3 +89,29 @@ def write_t1_log(out: Path, log: Path, topo: Topology | None) -> dict[str, Any]:
                                               "the first change's film was not shrinking "
                                               "(or it was a region leaving the boundary)")
     return fields
+
+
+def _log_lines(log: Path) -> list[str]:
+    return (log.read_text(errors="replace") if log.exists() else "").splitlines()
+
+
+def _write_rows(path: Path, columns: list[str], rows: list[dict[str, Any]]) -> None:
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=columns, lineterminator="\n")
+    w.writeheader()
+    w.writerows(rows)
+    atomic_write_text(path, buf.getvalue())
+
+
+def parse_t2_lines(lines: list[str]) -> list[dict[str, Any]]:
+    """The T2 rows of a log's lines (``T2 t bubble x y area_before``)."""
+    return [{c: rec[c] for c in T2_COLUMNS} for rec in protocol.parse_lines(lines, "T2")]
+
+
+def write_t2_log(out: Path, log: Path, topo: Topology | None = None) -> dict[str, Any]:
+    """Write ``out/t2.csv`` (every bubble that shrank away, :data:`T2_COLUMNS`) from the
+    log; the summary's ``n_t2`` and ``t2_area_lost`` (the areas the bubbles had when they
+    were removed: the gas that left the foam)."""
+    rows = parse_t2_lines(_log_lines(log))
+    _write_rows(out / T2_FILE, T2_COLUMNS, rows)
+    return {"n_t2": len(rows), "t2_area_lost": float(sum(r["area_before"] for r in rows))}
