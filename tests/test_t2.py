@@ -1,0 +1,130 @@
+"""T2s in a coarsening foam: a three-sided bubble that shrinks away by gas diffusion is
+removed (fe_scripts/blocks/t2.cmd.j2), with the real Evolver; and the effect rendered only
+where a scene asks for it."""
+
+from __future__ import annotations
+
+import math
+
+import pandas as pd
+import pytest
+
+from evolver_wrap import protocol
+from evolver_wrap.analysis import corner_angles
+from evolver_wrap.effects import select
+from evolver_wrap.render import build, render
+from evolver_wrap.run import run
+from evolver_wrap.scene import Scene, SceneError
+from evolver_wrap.t1 import T2_COLUMNS, parse_t2_lines
+
+KAPPA = 0.1
+FRACTION = 5e-4
+#: a small three-sided bubble (bubble 4, area 0.039) in the middle of a channel of width 1,
+#: between a bubble on the bottom wall and two that span the channel: every one of its films
+#: is between two bubbles and runs between two junctions
+TRIANGLE = [[0.35, 0.3], [0.65, 0.3], [0.5, 0.56]]
+FOAM = [
+    [[0, 0], [0.3, 0], [0.35, 0.3], [0.5, 0.56], [0.5, 1], [0, 1]],
+    [[0.3, 0], [0.7, 0], [0.65, 0.3], [0.35, 0.3]],
+    [[0.7, 0], [1, 0], [1, 1], [0.5, 1], [0.5, 0.56], [0.65, 0.3]],
+    TRIANGLE,
+]
+
+
+def shrinking(**numerics) -> Scene:
+    return Scene.from_dict({
+        "foam": {"kind": "polygons", "bubbles": FOAM},
+        "diffusion": {"coefficient": KAPPA, "t2_fraction": FRACTION},
+        "numerics": {"t_max": 0.2, "report_interval": 0.004, "dump_interval": 0.01,
+                     **numerics}})
+
+
+def test_t2_is_rendered_only_for_a_coarsening_foam():
+    plain = Scene.from_dict({"foam": {"kind": "polygons", "bubbles": FOAM},
+                             "drive": {"velocity": 1.0}})
+    assert "t2" not in select(plain, build(plain)[0]).blocks
+    assert "region_gone" not in render(plain).script
+    scene = shrinking()
+    sel = select(scene, build(scene)[0])
+    assert "t2" in sel.blocks
+    # the T2 check runs before the T1s: a film of a vanishing bubble is not swapped
+    assert sel.hooks["topology_change"] == ["check_t2", "check_t1"]
+    assert f"t2_fraction := {FRACTION!r}" in render(scene).script
+
+
+@pytest.mark.parametrize("value, match", [(0.0, r"in \(0, 0.1\]"), (0.2, r"in \(0, 0.1\]"),
+                                          (float("nan"), "finite")])
+def test_bad_t2_fraction_is_refused_naming_the_key(value, match):
+    with pytest.raises(SceneError, match=r"diffusion.t2_fraction = .*" + match):
+        Scene.from_dict({"foam": {"kind": "polygons", "bubbles": FOAM},
+                         "diffusion": {"coefficient": KAPPA, "t2_fraction": value}})
+
+
+def test_t2_lines_parse_to_the_t2_table():
+    lines = ["T2 0.1376 4 0.5 0.34 0.000102016", "T1 0.1 interior 0 0 1 2 3 4 5 -1",
+             "T2 0.2 7 0.1"]  # the last one cut short
+    rows = parse_t2_lines(lines)
+    assert rows == [{"t": 0.1376, "bubble": 4, "x": 0.5, "y": 0.34,
+                     "area_before": 0.000102016}]
+    assert list(rows[0]) == T2_COLUMNS == ["t", "bubble", "x", "y", "area_before"]
+    assert protocol.emit("T2", "t_now + dt", "region_bubble[rg]", "mx0", "my0", "abefore") \
+        .startswith('printf "T2 %.17g %d %.17g %.17g %.17g\\n"')
+
+
+@pytest.mark.evolver
+def test_a_three_sided_bubble_shrinks_away_and_the_foam_goes_on(tmp_path):
+    """Von Neumann for n = 3 with the viscous froth's drag (docs/coarsening.md):
+    dA/dt (1 + kappa lambda) = -pi kappa gamma, so the bubble of area A0 vanishes at
+    A0 (1 + kappa lambda) / (pi kappa gamma) (the drag-corrected time; A0 / (pi kappa gamma),
+    10 % earlier here, is von Neumann's own). Measured: the T2 at t = 0.1376 against 0.13655
+    (+0.8 %: the flux lags the pressures by one step, an error dt / (2A) relative that grows
+    as the bubble shrinks; the threshold itself takes the T2 0.3 % early); the total area drops
+    by area_before to 2e-11; the new junction is at 120 degrees to 1e-11 rad 0.0024 later."""
+    r = run(shrinking(), tmp_path / "t2", progress=False)
+    s = r.summary
+    assert s["status"] == "t_max" and s["n_t2"] == 1 and s["n_t1_refused"] == 0
+    t2 = pd.read_csv(r.path / "t2.csv")
+    assert list(t2.columns) == T2_COLUMNS and len(t2) == 1
+    ev = t2.iloc[0]
+    assert ev["bubble"] == 4
+    assert s["t2_area_lost"] == pytest.approx(ev["area_before"], rel=1e-12)
+    b = r.bubbles
+    a0 = float(b[(b["bubble"] == 4) & (b["t"] == 0)]["area"].iloc[0])
+    t_vanish = a0 * (1 + KAPPA) / (math.pi * KAPPA)
+    assert ev["t"] / t_vanish - 1 == pytest.approx(0, abs=0.01)
+    assert abs(ev["t"] / (a0 / (math.pi * KAPPA)) - 1) > 0.05  # the drag term is needed
+    # removed below the threshold: a fraction of the mean bubble area
+    before = b[b["t"] < ev["t"]]
+    mean_area = before[before["t"] == before["t"].max()]["area"].mean()
+    assert 0 < ev["area_before"] < FRACTION * mean_area
+    # its rows run up to the T2, none after; the others go on
+    rows = b[b["bubble"] == 4]
+    assert ev["t"] - 0.004 <= rows["t"].max() < ev["t"]
+    assert set(b[b["t"] > ev["t"]]["bubble"]) == {1, 2, 3}
+    # the walls pass no gas: the total area is kept up to the T2, then it has dropped by
+    # exactly the bubble's last area (once the area the merge moved is paid back)
+    total = b.groupby("t")["area"].sum()
+    assert (total[total.index < ev["t"]] - total.iloc[0]).abs().max() < 1e-9
+    assert abs(total.iloc[-1] - (total.iloc[0] - ev["area_before"])) < 1e-9
+    # the three junctions merged into one, at 120 degrees on the next dump
+    after = min(t for t, _ in r.dumps() if t > ev["t"])
+    assert after - ev["t"] < 0.01
+    ang = corner_angles(r.geometry(after), corner_rule="extrapolated")
+    junctions = ang[ang["kind"] == "junction"]
+    assert len(junctions) == 1 and junctions["error"].abs().max() < 1e-9
+    # the T1s are still checked after it
+    assert "check_t1();   // topology_change" in (r.path / "run.cmd").read_text()
+
+
+@pytest.mark.evolver
+def test_a_rejected_adaptive_step_leaves_no_t2(tmp_path):
+    """With the adaptive step (steps rejected and taken again) the bubble is removed once,
+    from an accepted step, and the area bookkeeping is the same."""
+    r = run(shrinking(dt_tolerance=1e-4, t_max=0.5), tmp_path / "adaptive", progress=False)
+    s = r.summary
+    assert s["status"] == "t_max" and s["steps_rejected"] > 0 and s["n_t2"] == 1
+    log = (r.path / "evolver.log").read_text().splitlines()
+    assert len(parse_t2_lines(log)) == 1
+    ev = pd.read_csv(r.path / "t2.csv").iloc[0]
+    total = r.bubbles.groupby("t")["area"].sum()
+    assert abs(total.iloc[-1] - (total.iloc[0] - ev["area_before"])) < 1e-9
