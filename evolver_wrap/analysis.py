@@ -260,15 +260,79 @@ def foam_stats(bubbles: pd.DataFrame, times: list[float]) -> pd.DataFrame:
     return pd.DataFrame(rows, columns=FOAM_STATS_COLUMNS).drop_duplicates("t")
 
 
-def write_foam_stats(out: Path) -> dict[str, Any]:
-    """foam_stats.csv of a run directory, at its dumps' times; the summary's ``mean_sides``
-    and ``mu2`` at its end."""
-    from .files import atomic_write_text
-    from .rundir import BUBBLES_FILE, Run, read_timeseries
+SIDE_STATS_FILE = "side_stats.csv"
+SIDE_STATS_COLUMNS = ["t", "n", "count", "fraction", "m_n", "mean_area_n"]
 
-    times = sorted({t for t, _ in Run(out).dumps()})
-    stats = foam_stats(read_timeseries(out / BUBBLES_FILE), times)
+
+def side_stats(bubbles: pd.DataFrame, neighbours: pd.DataFrame) -> pd.DataFrame:
+    """Per time and number of sides n (long form, :data:`SIDE_STATS_COLUMNS`): how many
+    bubbles have n sides and their fraction p(n); Aboav-Weaire's m(n), the mean over the
+    n-sided bubbles of the mean number of sides of their neighbours; Lewis's mean area of
+    the n-sided bubbles.
+
+    ``bubbles``: ``t, bubble, n_sides, area``, one time per statistic (sides: the films of a
+    bubble, walls not counted, as in bubbles.csv). ``neighbours``: ``t, bubble, neighbour``,
+    each pair of bubbles that share a film, both ways (the driving bubble and the downstream
+    gas are no one's neighbours). A bubble with no neighbouring bubble has no m(n) term."""
+    rows = []
+    for t, g in bubbles.groupby("t", sort=True):
+        sides = dict(zip(g["bubble"], g["n_sides"], strict=True))
+        nb = neighbours[neighbours["t"] == t]
+        nb = nb[nb["bubble"].isin(sides) & nb["neighbour"].isin(sides)]
+        nb = nb.drop_duplicates(["bubble", "neighbour"])
+        own = nb.assign(m=nb["neighbour"].map(sides)).groupby("bubble")["m"].mean()
+        for n, gn in g.groupby("n_sides", sort=True):
+            m = own.reindex(gn["bubble"]).dropna()
+            rows.append({"t": float(t), "n": int(n), "count": len(gn),
+                         "fraction": len(gn) / len(g),
+                         "m_n": float(m.mean()) if len(m) else float("nan"),
+                         "mean_area_n": float(gn["area"].mean())})
+    return pd.DataFrame(rows, columns=SIDE_STATS_COLUMNS)
+
+
+def dump_neighbours(dump: Any, numbers: dict[int, int]) -> list[tuple[int, int]]:
+    """The pairs of bubbles (numbers) that share a film in a dump, both ways: the bodies of
+    the two facets on each film edge (``numbers``: body id -> bubble number, bubbles only)."""
+    facet_body = {abs(int(f)): int(bid) for bid, fs in dump.bodies["facets"].items()
+                  for f in fs}
+    films = set(dump.edges.index[dump.edges["film"] > 0])
+    on: dict[int, set[int]] = {}
+    for fid, loop in dump.facets["edges"].items():
+        body = facet_body.get(int(fid))
+        if body not in numbers:
+            continue
+        for e in loop:
+            if abs(e) in films:
+                on.setdefault(abs(e), set()).add(numbers[body])
+    pairs = {(a, b) for bs in on.values() if len(bs) == 2 for a in bs for b in bs if a != b}
+    return sorted(pairs)
+
+
+def write_foam_stats(out: Path) -> dict[str, Any]:
+    """foam_stats.csv and side_stats.csv of a run directory, at its dumps' times (the
+    bubbles at the report nearest each, their neighbours from the dump); the summary's
+    ``mean_sides`` and ``mu2`` at its end."""
+    from .dump import parse_dump
+    from .files import atomic_write_text
+    from .rundir import BUBBLES_FILE, Run, read_timeseries, topology_of
+
+    dumps = {}
+    for t, path in Run(out).dumps():
+        dumps.setdefault(t, path)
+    bubbles = read_timeseries(out / BUBBLES_FILE)
+    stats = foam_stats(bubbles, sorted(dumps))
     atomic_write_text(out / FOAM_STATS_FILE, stats.to_csv(index=False))
+    topo = topology_of(out)
+    if topo is not None and not bubbles.empty:
+        numbers = {r.id: r.number for r in topo.bubbles}
+        at, pairs = [], []
+        for t, path in sorted(dumps.items()):
+            near = float(stats["t"].iloc[int(np.argmin(np.abs(stats["t"] - t)))])
+            at.append(bubbles[bubbles["t"] == near])
+            pairs += [(near, a, b) for a, b in dump_neighbours(parse_dump(path), numbers)]
+        table = side_stats(pd.concat(at).drop_duplicates(["t", "bubble"]),
+                           pd.DataFrame(pairs, columns=["t", "bubble", "neighbour"]))
+        atomic_write_text(out / SIDE_STATS_FILE, table.to_csv(index=False))
     if stats.empty:
         return {}
     last = stats.iloc[-1]

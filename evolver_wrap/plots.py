@@ -236,6 +236,37 @@ def plot_bubbles(run: Run, path: Path | None = None) -> Path:
     return path
 
 
+def plot_side_stats(run: Run, path: Path | None = None) -> Path:
+    """A coarsening foam's statistics at each dump (side_stats.csv, analysis.side_stats):
+    the distribution of the number of sides p(n), Aboav-Weaire's n m(n) and Lewis's mean
+    area of the n-sided bubbles over the mean area, against n, one line per dump time."""
+    from .analysis import SIDE_STATS_FILE
+
+    table = pd.read_csv(run.path / SIDE_STATS_FILE)
+    if table.empty:
+        raise ValueError(f"{run.path}: no rows in {SIDE_STATS_FILE}")
+    fig, axes = plt.subplots(1, 3, figsize=(11, 3.4), layout="constrained")
+    times = sorted(table["t"].unique())
+    colors = plt.cm.viridis(np.linspace(0, 0.9, len(times)))
+    for t, c in zip(times, colors, strict=True):
+        g = table[table["t"] == t]
+        mean_area = float((g["mean_area_n"] * g["count"]).sum() / g["count"].sum())
+        axes[0].plot(g["n"], g["fraction"], "o-", color=c, lw=1, ms=3, label=f"t = {t:.3g}")
+        axes[1].plot(g["n"], g["n"] * g["m_n"], "o-", color=c, lw=1, ms=3)
+        axes[2].plot(g["n"], g["mean_area_n"] / mean_area, "o-", color=c, lw=1, ms=3)
+    for ax, lab in zip(axes, ("p(n)", "n m(n)  (Aboav-Weaire)", "<A>_n / <A>  (Lewis)"),
+                       strict=True):
+        ax.set_xlabel("number of sides n (walls not counted)")
+        ax.set_ylabel(lab)
+        ax.grid(alpha=0.3)
+    if len(times) <= 12:
+        axes[0].legend(fontsize=7)
+    path = path or run.path / "side_stats.png"
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+    return path
+
+
 def plot_run(run: Run, times: Sequence[float] | None = None) -> list[Path]:
     """Every standard picture of a run; returns the files written."""
     out = [plot_shapes(run, times=times)]
@@ -246,4 +277,7 @@ def plot_run(run: Run, times: Sequence[float] | None = None) -> list[Path]:
         out.append(plot_foam(run, color_by="n_sides"))
         if run.bubbles["t"].nunique() > 1:
             out.append(plot_bubbles(run))
+        sides = run.path / "side_stats.csv"
+        if sides.exists() and not pd.read_csv(sides).empty:
+            out.append(plot_side_stats(run))
     return out

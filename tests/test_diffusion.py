@@ -4,12 +4,13 @@ the effect rendered only where a scene asks for it."""
 from __future__ import annotations
 
 import math
+from types import SimpleNamespace
 
 import numpy as np
 import pandas as pd
 import pytest
 
-from evolver_wrap.analysis import corner_angles, foam_stats
+from evolver_wrap.analysis import corner_angles, dump_neighbours, foam_stats, side_stats
 from evolver_wrap.effects import select
 from evolver_wrap.render import build, render
 from evolver_wrap.run import run
@@ -108,3 +109,44 @@ def test_foam_statistics_of_a_table():
     assert s["t"].tolist() == [0.0, 1.0] and s["mean_area"].tolist() == [2.0, 2.0]
     assert s["mean_sides"].tolist() == [6.0, 6.0]
     assert s["mu2"].tolist() == pytest.approx([2 / 3, 0.0])
+
+
+def hexagon_patch() -> tuple[pd.DataFrame, pd.DataFrame]:
+    """A hand-made foam: bubble 1 (six sides) ringed by bubbles 2..7, each of which touches
+    it and its two ring neighbours; the ring's sides alternate 5, 7, 5, 7, 5, 7."""
+    sides = {1: 6, 2: 5, 3: 7, 4: 5, 5: 7, 6: 5, 7: 7}
+    areas = {1: 1.0, 2: 0.5, 3: 1.5, 4: 0.6, 5: 1.7, 6: 0.7, 7: 1.6}
+    bubbles = pd.DataFrame({"t": 0.5, "bubble": list(sides), "n_sides": list(sides.values()),
+                            "area": [areas[k] for k in sides]})
+    ring = [2, 3, 4, 5, 6, 7]
+    pairs = [(1, k) for k in ring] + [(a, ring[(i + 1) % 6]) for i, a in enumerate(ring)]
+    both = pairs + [(b, a) for a, b in pairs]
+    return bubbles, pd.DataFrame([(0.5, a, b) for a, b in both],
+                                 columns=["t", "bubble", "neighbour"])
+
+
+def test_side_statistics_of_a_hand_made_foam():
+    bubbles, neighbours = hexagon_patch()
+    s = side_stats(bubbles, neighbours).set_index("n")
+    assert list(s.index) == [5, 6, 7] and s["count"].tolist() == [3, 1, 3]
+    assert s["fraction"].tolist() == pytest.approx([3 / 7, 1 / 7, 3 / 7])
+    # Aboav-Weaire m(n): the five-sided ones see 6, 7, 7; the seven-sided 6, 5, 5; the
+    # centre sees 5, 7, 5, 7, 5, 7
+    assert s["m_n"].tolist() == pytest.approx([20 / 3, 6.0, 16 / 3])
+    # Lewis: the mean area of the n-sided bubbles
+    assert s["mean_area_n"].tolist() == pytest.approx([0.6, 1.0, 1.6])
+    # a pair listed twice counts once; a neighbour that is not a bubble of the table (the
+    # driving bubble) is no one's
+    extra = pd.DataFrame([(0.5, 2, 1), (0.5, 2, 99)], columns=["t", "bubble", "neighbour"])
+    again = side_stats(bubbles, pd.concat([neighbours, extra])).set_index("n")
+    assert again["m_n"].tolist() == pytest.approx([20 / 3, 6.0, 16 / 3])
+
+
+def test_neighbours_of_a_dump_are_the_bubbles_on_each_film():
+    """Three bubbles in a row (bodies 2, 3, 4 = bubbles 1, 2, 3) after the driving bubble
+    (body 1); a wall edge (film 0) and a film on the driving bubble make no pair."""
+    edges = pd.DataFrame({"film": [1, 0, 2, 3]}, index=[1, 2, 3, 4])
+    facets = pd.DataFrame({"edges": [(4,), (1, 2), (-1, 3), (-3, -4)]}, index=[1, 2, 3, 4])
+    bodies = pd.DataFrame({"facets": [(1,), (2,), (3,), (4,), ()]}, index=[1, 2, 3, 4, 5])
+    dump = SimpleNamespace(edges=edges, facets=facets, bodies=bodies)
+    assert dump_neighbours(dump, {2: 1, 3: 2, 4: 3, 5: 4}) == [(1, 2), (2, 1), (2, 3), (3, 2)]
