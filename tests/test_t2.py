@@ -12,6 +12,7 @@ import pytest
 from evolver_wrap import protocol
 from evolver_wrap.analysis import corner_angles
 from evolver_wrap.effects import select
+from evolver_wrap.plots import plot_side_stats
 from evolver_wrap.render import build, render
 from evolver_wrap.run import run
 from evolver_wrap.scene import Scene, SceneError
@@ -93,10 +94,11 @@ def test_a_three_sided_bubble_shrinks_away_and_the_foam_goes_on(tmp_path):
     t_vanish = a0 * (1 + KAPPA) / (math.pi * KAPPA)
     assert ev["t"] / t_vanish - 1 == pytest.approx(0, abs=0.01)
     assert abs(ev["t"] / (a0 / (math.pi * KAPPA)) - 1) > 0.05  # the drag term is needed
-    # removed below the threshold: a fraction of the mean bubble area
+    # removed below the threshold: a fraction of the mean bubble area, or two steps' loss
     before = b[b["t"] < ev["t"]]
     mean_area = before[before["t"] == before["t"].max()]["area"].mean()
-    assert 0 < ev["area_before"] < FRACTION * mean_area
+    dt = r.scene.numerics.dt
+    assert 0 < ev["area_before"] < max(FRACTION * mean_area, 2 * dt * KAPPA * math.pi)
     # its rows run up to the T2, none after; the others go on
     rows = b[b["bubble"] == 4]
     assert ev["t"] - 0.004 <= rows["t"].max() < ev["t"]
@@ -114,13 +116,19 @@ def test_a_three_sided_bubble_shrinks_away_and_the_foam_goes_on(tmp_path):
     assert len(junctions) == 1 and junctions["error"].abs().max() < 1e-9
     # the T1s are still checked after it
     assert "check_t1();   // topology_change" in (r.path / "run.cmd").read_text()
+    # the statistics per dump: one row per number of sides, the vanished bubble gone
+    sides = pd.read_csv(r.path / "side_stats.csv")
+    assert list(sides.columns) == ["t", "n", "count", "fraction", "m_n", "mean_area_n"]
+    last = sides[sides["t"] == sides["t"].max()]
+    assert last["count"].sum() == 3 and last["fraction"].sum() == pytest.approx(1)
+    assert plot_side_stats(r).exists()
 
 
 @pytest.mark.evolver
 def test_a_rejected_adaptive_step_leaves_no_t2(tmp_path):
     """With the adaptive step (steps rejected and taken again) the bubble is removed once,
     from an accepted step, and the area bookkeeping is the same."""
-    r = run(shrinking(dt_tolerance=1e-4, t_max=0.5), tmp_path / "adaptive", progress=False)
+    r = run(shrinking(dt_tolerance=5e-5, t_max=0.5), tmp_path / "adaptive", progress=False)
     s = r.summary
     assert s["status"] == "t_max" and s["steps_rejected"] > 0 and s["n_t2"] == 1
     log = (r.path / "evolver.log").read_text().splitlines()
