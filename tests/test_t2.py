@@ -10,7 +10,7 @@ import pandas as pd
 import pytest
 
 from evolver_wrap import protocol
-from evolver_wrap.analysis import corner_angles
+from evolver_wrap.analysis import corner_angles, dump_neighbours
 from evolver_wrap.effects import select
 from evolver_wrap.plots import plot_side_stats
 from evolver_wrap.render import build, render
@@ -136,3 +136,44 @@ def test_a_rejected_adaptive_step_leaves_no_t2(tmp_path):
     ev = pd.read_csv(r.path / "t2.csv").iloc[0]
     total = r.bubbles.groupby("t")["area"].sum()
     assert abs(total.iloc[-1] - (total.iloc[0] - ev["area_before"])) < 1e-9
+
+
+#: a square bubble (bubble 5, area 0.0576) with four neighbours: bubble 1 below it, 3 above,
+#: 4 on its left and 2 on its right (each from wall to wall)
+SQUARE_FOAM = [
+    [[0.3, 0], [0.7, 0], [0.62, 0.38], [0.38, 0.38]],
+    [[0.7, 0], [1, 0], [1, 1], [0.7, 1], [0.62, 0.62], [0.62, 0.38]],
+    [[0.3, 1], [0.38, 0.62], [0.62, 0.62], [0.7, 1]],
+    [[0, 0], [0.3, 0], [0.38, 0.38], [0.38, 0.62], [0.3, 1], [0, 1]],
+    [[0.38, 0.38], [0.62, 0.38], [0.62, 0.62], [0.38, 0.62]],
+]
+
+
+@pytest.mark.evolver
+def test_a_four_sided_bubble_leaves_a_film_between_two_neighbours(tmp_path):
+    """A four-sided bubble shrinks at kappa gamma (2 pi / 3) / (1 + kappa lambda); it is
+    removed with two opposite sides, and the edge left is a film between the other two
+    neighbours. Measured: the T2 at t = 0.2912 (area_before 0.0022: its top and bottom films
+    had become shorter than t1_length), the vanishing time extrapolated from it at that rate
+    0.3025 against 0.30254; one film between bubbles 2 and 4 after, at 120 degrees."""
+    scene = Scene.from_dict({
+        "foam": {"kind": "polygons", "bubbles": SQUARE_FOAM},
+        "diffusion": {"coefficient": KAPPA},
+        "numerics": {"t_max": 0.4, "report_interval": 0.004, "dump_interval": 0.02}})
+    r = run(scene, tmp_path / "square", progress=False)
+    s = r.summary
+    assert s["status"] == "t_max" and s["n_t2"] == 1 and s["n_t1"] == 0
+    ev = pd.read_csv(r.path / "t2.csv").iloc[0]
+    assert ev["bubble"] == 5
+    b = r.bubbles
+    a0 = float(b[(b["bubble"] == 5) & (b["t"] == 0)]["area"].iloc[0])
+    rate = KAPPA * 2 * math.pi / 3 / (1 + KAPPA)
+    assert (ev["t"] + ev["area_before"] / rate) / (a0 / rate) - 1 == pytest.approx(0, abs=0.01)
+    total = b.groupby("t")["area"].sum()
+    assert abs(total.iloc[-1] - (total.iloc[0] - ev["area_before"])) < 1e-9
+    final = r.geometry()
+    pairs = dump_neighbours(final, {rg.id: rg.number for rg in r.topology.bubbles})
+    assert (2, 4) in pairs and (1, 3) not in pairs and not any(5 in p for p in pairs)
+    ang = corner_angles(final, corner_rule="extrapolated")
+    junctions = ang[ang["kind"] == "junction"]
+    assert len(junctions) == 2 and junctions["error"].abs().max() < 1e-9
