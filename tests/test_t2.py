@@ -155,7 +155,8 @@ def test_a_four_sided_bubble_leaves_a_film_between_two_neighbours(tmp_path):
     removed with two opposite sides, and the edge left is a film between the other two
     neighbours. Measured: the T2 at t = 0.2912 (area_before 0.0022: its top and bottom films
     had become shorter than t1_length), the vanishing time extrapolated from it at that rate
-    0.3025 against 0.30254; one film between bubbles 2 and 4 after, at 120 degrees."""
+    0.30250 against 0.30252; one film between bubbles 2 and 4 after, at 120 degrees; the
+    total area ends area_before lower to 1e-13."""
     scene = Scene.from_dict({
         "foam": {"kind": "polygons", "bubbles": SQUARE_FOAM},
         "diffusion": {"coefficient": KAPPA},
