@@ -178,3 +178,20 @@ def test_a_four_sided_bubble_leaves_a_film_between_two_neighbours(tmp_path):
     ang = corner_angles(final, corner_rule="extrapolated")
     junctions = ang[ang["kind"] == "junction"]
     assert len(junctions) == 2 and junctions["error"].abs().max() < 1e-9
+
+
+@pytest.mark.evolver
+def test_a_run_resumes_after_a_t2(tmp_path):
+    """A dump after a T2 holds a body with no facet; Evolver reads it back, and the resumed
+    run keeps the T2 in its log and the bubble out of its tables."""
+    from evolver_wrap.resume import resume
+
+    first = run(shrinking(t_max=0.15), tmp_path / "resumed", progress=False)
+    assert first.summary["n_t2"] == 1
+    r = resume(first.path, t_max=0.2, progress=False)
+    assert r.summary["status"] == "t_max" and r.summary["n_t2"] == 1
+    ev = pd.read_csv(r.path / "t2.csv").iloc[0]
+    b = r.bubbles
+    assert b["t"].max() > 0.19 and b[b["bubble"] == 4]["t"].max() < ev["t"]
+    total = b.groupby("t")["area"].sum()
+    assert abs(total.iloc[-1] - (total.iloc[0] - ev["area_before"])) < 1e-9
