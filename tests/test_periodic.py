@@ -104,12 +104,14 @@ def test_polygons_that_do_not_tile_the_cell_are_refused():
     ({"foam": {"kind": "hexagonal"}, "domain": {"kind": "periodic"},
       "shear": {"strain_step": 0.5, "strain_max": 1.0}}, r"shear.strain_step = 0.5.*\(0, 0.1\]"),
     ({"foam": {"kind": "hexagonal"}, "domain": {"kind": "periodic"},
-      "shear": {"rate": 1.0}}, "shear.rate: shearing at a rate is not built yet"),
+      "shear": {"rate": 1.0, "strain_max": 2.0}}, "shear.strain_max: for quasi-static"),
+    ({"foam": {"kind": "hexagonal"}, "domain": {"kind": "periodic"},
+      "shear": {"rate": 500.0}}, r"shear.rate = 500.*\[-100, 100\]"),
     ({"foam": {"kind": "random", "bubbles": 20}, "shear": {"strain_step": 0.01,
                                                            "strain_max": 0.1}},
      r"\[shear\]: only for a periodic cell"),
     ({"foam": {"kind": "hexagonal"}, "domain": {"kind": "periodic"},
-      "drive": {"velocity": 1.0}}, "not built yet"),
+      "drive": {"velocity": 1.0}}, "drive.velocity = 1.0: a periodic cell has no driving"),
 ])
 def test_bad_periodic_scenes_are_refused_naming_the_key(data, match):
     with pytest.raises(SceneError, match=match):
@@ -216,3 +218,63 @@ def test_random_foam_stress_is_the_strain_derivative_of_its_energy(tmp_path):
     assert (r.bubbles.groupby("t")["n_sides"].mean() == 6).all()
     drift = r.bubbles.groupby("bubble")["area"].agg(lambda a: a.max() - a.min())
     assert drift.max() < 1e-9
+
+
+# ---------------------------------------------------------------- in time (real Evolver)
+@pytest.mark.evolver
+def test_honeycomb_sheared_at_a_rate_has_the_quasi_static_stress_as_its_slow_limit(tmp_path):
+    """The viscous froth relative to the affine flow: at strain 0.1 the honeycomb's stress
+    exceeds Princen's quasi-static one by a viscous part proportional to the rate (rates
+    0.5 and 1), which vanishes with the rate; the areas are kept."""
+    excess = {}
+    for rate in (0.5, 1.0):
+        scene = hexagonal(shear={"rate": rate},
+                          numerics={"t_max": 0.1 / rate, "report_interval": 0.01,
+                                    "dump_interval": 0.05})
+        r = run(scene, out=tmp_path / f"rate{rate}")
+        assert r.summary["status"] == "t_max" and r.summary["n_t1"] == 0
+        ts = r.timeseries
+        last = ts.iloc[-1]
+        assert last["strain"] == pytest.approx(last["t"] * rate, rel=1e-9)
+        assert last["strain"] == pytest.approx(0.1, rel=1e-9)
+        excess[rate] = last["stress_xy"] - honeycomb.state(0.1, last["strain"]).stress_xy
+        assert (r.bubbles["area"] - 0.1).abs().max() < 1e-6
+        assert (r.bubbles.groupby("t")["n_sides"].mean() == 6).all()
+    assert excess[0.5] > 0 and excess[1.0] > 0
+    # (at strain 0.2 and rates 0.2, 0.4: 6.2e-4 and 1.22e-3 against a stress of 0.29)
+    assert excess[1.0] / excess[0.5] == pytest.approx(2.0, rel=0.05), excess
+    assert excess[0.5] < 0.02 * 0.147
+
+
+@pytest.mark.evolver
+def test_regular_honeycomb_does_not_coarsen(tmp_path):
+    """With gas diffusion every bubble of the honeycomb has six sides and the same pressure:
+    dA/dt = 0, every area constant to 1e-8."""
+    scene = hexagonal(diffusion={"coefficient": 0.05},
+                      numerics={"t_max": 0.2, "report_interval": 0.02, "dump_interval": 0.1})
+    r = run(scene, out=tmp_path / "hexd")
+    assert r.summary["status"] == "t_max" and r.summary["n_t2"] == 0
+    assert (r.bubbles["area"] - 0.1).abs().max() < 1e-8
+
+
+@pytest.mark.evolver
+def test_random_periodic_foam_coarsens_through_t1s_and_t2s_keeping_the_cell_filled(tmp_path):
+    """Gas diffusion in a periodic cell (40 bubbles, kappa 0.05): three-sided bubbles vanish
+    by T2s, T1s go on, <n> = 6 at every report, and the bubbles' areas add up to the
+    cell's area to 1e-9 throughout (no gas leaves the cell: a vanished bubble's last area
+    goes to its neighbours)."""
+    scene = Scene.from_dict({"domain": {"kind": "periodic", "length": 1.0, "width": 1.0},
+                             "foam": {"kind": "random", "bubbles": 40, "seed": 2,
+                                      "polydispersity": 0.3},
+                             "diffusion": {"coefficient": 0.05},
+                             "numerics": {"t_max": 0.3, "report_interval": 0.01,
+                                          "dump_interval": 0.1}})
+    r = run(scene, out=tmp_path / "coarsen")
+    assert r.summary["status"] == "t_max", r.summary.get("reason")
+    assert r.summary["n_t2"] >= 2 and r.summary["n_t1"] >= 2
+    total = r.bubbles.groupby("t")["area"].sum()
+    assert (total - 1.0).abs().max() < 1e-9
+    assert (r.bubbles.groupby("t")["n_sides"].mean() == 6).all()
+    stats = pd.read_csv(r.path / "foam_stats.csv")
+    assert (stats["mean_sides"] == 6).all()
+    assert stats["n_bubbles"].iloc[-1] == 40 - r.summary["n_t2"]
