@@ -198,6 +198,7 @@ def test_evolvers_100grain_foam_imported_and_relaxed(tmp_path):
 
 
 @pytest.mark.evolver
+@pytest.mark.slow
 def test_random_foam_stress_is_the_strain_derivative_of_its_energy(tmp_path):
     """sigma_xy from the films equals (1/A) dE/d(strain) by central differences of the
     total film length at fixed areas, at five strains (100 bubbles, quasi-static)."""

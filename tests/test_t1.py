@@ -222,6 +222,7 @@ def _wall_t1_block() -> str:
     block = environment().get_template("blocks/wall_t1.cmd.j2").render(
         topology=SimpleNamespace(corners=[]), lens=None, numerics=None, obstacle=None,
         vk=VK, con=Constraints(channel_boundaries(False)))
+    trim = environment().get_template("blocks/_trim_film_end.j2").render(vk=VK, torus=False)
     arrays = "\n".join(f"define {a} {t}[2]" for a, t in (
         ("film_left", "integer"), ("film_right", "integer"), ("film_tension", "real"),
         ("film_dp", "real"), ("film_w", "real"), ("film_k", "real"), ("film_len", "real"),
@@ -241,6 +242,7 @@ function integer t1_edges(integer fid) {{
   foreach edge ee where ee.film == fid do nn += 1;
   return nn;
 }}
+{trim}
 {block}
 """
 

@@ -125,6 +125,7 @@ def test_a_three_sided_bubble_shrinks_away_and_the_foam_goes_on(tmp_path):
 
 
 @pytest.mark.evolver
+@pytest.mark.slow
 def test_a_rejected_adaptive_step_leaves_no_t2(tmp_path):
     """With the adaptive step (steps rejected and taken again) the bubble is removed once,
     from an accepted step, and the area bookkeeping is the same."""
@@ -181,6 +182,7 @@ def test_a_four_sided_bubble_leaves_a_film_between_two_neighbours(tmp_path):
 
 
 @pytest.mark.evolver
+@pytest.mark.slow
 def test_a_run_resumes_after_a_t2(tmp_path):
     """A dump after a T2 holds a body with no facet; Evolver reads it back, and the resumed
     run keeps the T2 in its log and the bubble out of its tables."""
