@@ -13,6 +13,10 @@ Hook points (each a list of procedures, called in ``order``):
 * ``measure``: in ``measure()``, after the films' lengths: the scene's own observables
   (the lens's height and phi).
 * ``area_rates``: each step, before the pressure solve: the imposed dA/dt of every region.
+* ``pressure_weights``: in the pressure solve, after the films' weights W_f: terms linear
+  in the pressures, added to the weights (gas diffusion's kappa L_f).
+* ``after_pressures``: each step, right after the pressure solve: what follows from the new
+  pressures (the diffusion rates and the targets they move).
 * ``after_move``: each step, after the films moved: corners placed by their rules, the
   sweep those moves leave for the next step.
 * ``before_move``, ``check_step``: each step, around the move (area rates, pressure solve,
@@ -43,7 +47,8 @@ if TYPE_CHECKING:
     from .scene import Scene
     from .topology import Topology
 
-HOOKS = ("measure", "before_move", "area_rates", "after_move", "check_step",
+HOOKS = ("measure", "before_move", "area_rates", "pressure_weights", "after_pressures",
+         "after_move", "check_step",
          "topology_change", "after_step", "stop")
 
 Need = Callable[["Scene", "Topology"], bool]
@@ -146,6 +151,11 @@ EFFECTS: tuple[Effect, ...] = (
     Effect("curvature", "each point's curvature term and normal", needed=stepped),
     Effect("implicit", "the semi-implicit curvature step",
            needed=_dynamic(lambda s, t: s.numerics.method == "implicit")),
+    Effect("diffusion", "gas diffusion through the films between bubbles (coarsening)",
+           needed=lambda s, t: s.diffusion is not None,
+           hooks=(Hook("pressure_weights", "add_diffusion_weights"),
+                  Hook("after_pressures", "take_diffusion_rates")), excludes=("steady",),
+           after_run=_foam_stats),
     Effect("pressure", "the pressure solve: every region's imposed area rate",
            needed=stepped),
     Effect("sweep", "the area a moved corner sweeps (end_da)", needed=stepped,
@@ -164,10 +174,6 @@ EFFECTS: tuple[Effect, ...] = (
            "(foams that rearrange)", needed=_dynamic(lambda s, t: rearranges(s)),
            hooks=(Hook("area_rates", "set_area_rates"),
                   Hook("after_move", "keep_sweep", 30))),
-    Effect("diffusion", "gas diffusion through the films between bubbles (coarsening)",
-           needed=lambda s, t: s.diffusion is not None,
-           hooks=(Hook("area_rates", "add_diffusion_rates", 60),), excludes=("steady",),
-           after_run=_foam_stats),
     Effect("steady", "the steady-state test over windows",
            needed=lambda s, t: s.dynamic and not s.periodic,
            hooks=(Hook("stop", "check_steady", 30),)),

@@ -77,9 +77,9 @@ def test_a_three_sided_bubble_shrinks_away_and_the_foam_goes_on(tmp_path):
     """Von Neumann for n = 3 with the viscous froth's drag (docs/coarsening.md):
     dA/dt (1 + kappa lambda) = -pi kappa gamma, so the bubble of area A0 vanishes at
     A0 (1 + kappa lambda) / (pi kappa gamma) (the drag-corrected time; A0 / (pi kappa gamma),
-    10 % earlier here, is von Neumann's own). Measured: the T2 at t = 0.1376 against 0.13655
-    (+0.8 %: the flux lags the pressures by one step, an error dt / (2A) relative that grows
-    as the bubble shrinks; the threshold itself takes the T2 0.3 % early); the total area drops
+    10 % earlier here, is von Neumann's own). Measured: the T2 at t = 0.1364 against 0.13655
+    (-0.11 %: the flux is taken in the pressure solve; the threshold takes the T2 a little
+    early); the total area drops
     by area_before to 2e-11; the new junction is at 120 degrees to 1e-11 rad 0.0024 later."""
     r = run(shrinking(), tmp_path / "t2", progress=False)
     s = r.summary
