@@ -59,6 +59,12 @@ GALLERY = (
           movie=True),
     Entry("obstacle_symmetric", "obstacle_symmetric.toml",
           "Six bubbles round a fixed disc, at equilibrium (static)"),
+    Entry("hexagonal_sheared", "hexagonal_sheared.toml",
+          "A honeycomb in its periodic cell sheared quasi-statically past its first T1 "
+          "(strain 1.3): a honeycomb again", color_by="n_sides"),
+    Entry("periodic_sheared", "periodic_sheared.toml",
+          "40 bubbles in a periodic cell sheared at rate 1 to strain 1 (the cell drawn "
+          "sheared)", movie=True),
     Entry("obstacle_random100", "obstacle_random100.toml",
           "100 bubbles pushed past a disc at V_d = 1 (the start of the flow)",
           {"numerics.t_max": 0.1, "numerics.dump_interval": 0.05}, color_by="n_sides"),

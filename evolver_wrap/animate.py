@@ -47,6 +47,7 @@ class Frame:
     outlines: dict[int, np.ndarray]
     films: np.ndarray  # (n_edges, 2, 2) segment end points
     n_sides: dict[int, int]
+    cell: np.ndarray | None = None  #: a periodic cell's outline (its corners, closed)
 
 
 def body_loops(dump: Dump) -> dict[int, list[int]]:
@@ -76,6 +77,16 @@ def frame_of(dump: Dump, t: float) -> Frame:
         # a side is a film of the loop: count the film edges ending at a corner
         sides[bid] = sum(1 for ed in loop if film[abs(ed)] > 0
                          and (ends[abs(ed)][1] if ed > 0 else ends[abs(ed)][0]) in corner)
+    if dump.header.torus:  # each bubble whole, moved into the cell; its films its outline
+        from .dump import torus_periods
+        from .plots import _in_cell, bubble_polygons
+
+        outlines = _in_cell(bubble_polygons(dump), dump)
+        segs = np.array([[p, q] for poly in outlines.values()
+                         for p, q in zip(poly, np.roll(poly, -1, axis=0), strict=True)])
+        a, b = torus_periods(dump).T
+        return Frame(t, outlines, segs.reshape(-1, 2, 2), sides,
+                     cell=np.array([[0.0, 0.0], a, a + b, b, [0.0, 0.0]]))
     segs = np.array([[xy[a], xy[b]] for i, (a, b) in ends.items() if film[i] > 0])
     return Frame(t, outlines, segs.reshape(-1, 2, 2), sides)
 
@@ -199,8 +210,16 @@ def _figure(run: Run, color_by: str, max_frames: int | None, last_only: bool = F
     xs = np.concatenate([fr.films[:, :, 0].ravel() for fr in frames if len(fr.films)]
                         or [np.array([0.0, width])])
     x_lo, x_hi = float(xs.min()), float(xs.max())
-    fig, ax = plt.subplots(figsize=page_figsize(x_lo - 0.1 * width, x_hi + 0.1 * width, width),
-                           layout="constrained")
+    cell = frames[-1].cell is not None
+    if cell:  # a periodic cell: its bubbles' extent both ways
+        ys = np.concatenate([fr.films[:, :, 1].ravel() for fr in frames])
+        y_lo, y_hi = float(ys.min()), float(ys.max())
+        cx = np.concatenate([fr.cell[:, 0] for fr in frames if fr.cell is not None])
+        x_lo, x_hi = min(x_lo, float(cx.min())), max(x_hi, float(cx.max()))
+        fig, ax = plt.subplots(figsize=(7, 6), layout="constrained")
+    else:
+        fig, ax = plt.subplots(figsize=page_figsize(x_lo - 0.1 * width, x_hi + 0.1 * width,
+                                                    width), layout="constrained")
     fig.colorbar(plt.cm.ScalarMappable(norm=norm, cmap=cmap), ax=ax, shrink=0.9,
                  label="bubble pressure" if color_by == "pressure" else "number of sides")
     title = _title(run)
@@ -220,10 +239,16 @@ def _figure(run: Run, color_by: str, max_frames: int | None, last_only: bool = F
         if obstacle is not None:  # on top: a bubble's outline crosses its arc as a chord
             ax.add_patch(Circle((obstacle.x, obstacle.y), obstacle.radius, facecolor="0.55",
                                 edgecolor="k", lw=0.8, zorder=3))
-        ax.axhline(0, color="0.3", lw=3)
-        ax.axhline(width, color="0.3", lw=3)
-        ax.set_xlim(x_lo - 0.1 * width, x_hi + 0.1 * width)
-        ax.set_ylim(-0.05 * width, 1.05 * width)
+        if fr.cell is not None:
+            ax.plot(fr.cell[:, 0], fr.cell[:, 1], color="tab:red", lw=1, ls="--")
+            pad = 0.05 * (y_hi - y_lo)
+            ax.set_xlim(x_lo - pad, x_hi + pad)
+            ax.set_ylim(y_lo - pad, y_hi + pad)
+        else:
+            ax.axhline(0, color="0.3", lw=3)
+            ax.axhline(width, color="0.3", lw=3)
+            ax.set_xlim(x_lo - 0.1 * width, x_hi + 0.1 * width)
+            ax.set_ylim(-0.05 * width, 1.05 * width)
         ax.set_aspect("equal")
         ax.set_xlabel("x")
         ax.set_ylabel("y")
@@ -236,6 +261,11 @@ def _title(run: Run) -> str:
     sc = run.scene
     f = sc.foam
     what = "lens" if sc.kind == "lens" else f"{f.kind} foam"
+    if sc.periodic:
+        how = (f", sheared at {sc.shear.rate:g}" if sc.shear is not None and sc.shear.rate
+               else ", sheared quasi-statically" if sc.shear is not None
+               else ", coarsening" if sc.diffusion is not None else "")
+        return what + " in a periodic cell" + how
     return what + (f", V_d = {sc.drive.velocity:g}" if sc.drive else " (static)")
 
 

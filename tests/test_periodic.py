@@ -14,6 +14,7 @@ import pytest
 
 from evolver_wrap import honeycomb
 from evolver_wrap.analysis import corner_angles
+from evolver_wrap.animate import frame_of
 from evolver_wrap.builders.periodic import (
     Cell,
     hexagonal_polygons,
@@ -25,6 +26,7 @@ from evolver_wrap.builders.periodic import (
 )
 from evolver_wrap.dump import parse_dump
 from evolver_wrap.effects import select
+from evolver_wrap.geometry import polygon_area
 from evolver_wrap.render import build, render
 from evolver_wrap.run import run
 from evolver_wrap.scene import Scene, SceneError
@@ -177,6 +179,14 @@ def test_hexagonal_foam_sheared_through_its_first_t1_as_princen(tmp_path):
     err = (r.bubbles["area"] - 0.1).abs().groupby(r.bubbles["t"]).max()
     assert err.drop(1.1).max() < 1e-12 and err.max() < 1e-8, err
     assert (r.bubbles.groupby("t")["n_sides"].mean() == 6).all()  # Euler, after T1s too
+    # the animation's last frame: every bubble whole (its own area), moved into the cell
+    fr = frame_of(parse_dump(r.dumps()[-1][1]), 1.3)
+    assert len(fr.outlines) == 16 and fr.cell is not None
+    assert all(abs(polygon_area(p)) == pytest.approx(0.1, rel=1e-6) for p in fr.outlines.values())
+    per = np.array([fr.cell[1], fr.cell[3]]).T
+    for p in fr.outlines.values():
+        s = np.linalg.solve(per, p.mean(axis=0))
+        assert ((s >= 0) & (s < 1)).all()
 
 
 @needs_grain
@@ -279,3 +289,4 @@ def test_random_periodic_foam_coarsens_through_t1s_and_t2s_keeping_the_cell_fill
     stats = pd.read_csv(r.path / "foam_stats.csv")
     assert (stats["mean_sides"] == 6).all()
     assert stats["n_bubbles"].iloc[-1] == 40 - r.summary["n_t2"]
+
