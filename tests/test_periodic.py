@@ -189,6 +189,22 @@ def test_hexagonal_foam_sheared_through_its_first_t1_as_princen(tmp_path):
         assert ((s >= 0) & (s < 1)).all()
 
 
+@pytest.mark.evolver
+def test_turned_honeycomb_has_the_same_shear_modulus(tmp_path):
+    """The honeycomb turned by 30 degrees (its cell turned with it): the small-strain shear
+    modulus is the same G (a 2D hexagonal foam is isotropic in linear elasticity), and the
+    stress is Princen's for that orientation."""
+    scene = hexagonal(foam={"orientation": 30.0},
+                      shear={"strain_step": 0.002, "strain_max": 0.004})
+    r = run(scene, out=tmp_path / "hex30")
+    ts = r.timeseries.set_index("strain")
+    for e in (0.002, 0.004):
+        assert ts.loc[e, "stress_xy"] / e == pytest.approx(hexagonal_shear_modulus(0.1),
+                                                           rel=5e-3)
+        assert ts.loc[e, "stress_xy"] == pytest.approx(
+            honeycomb.state(0.1, e, 30.0).stress_xy, rel=1e-5)
+
+
 @needs_grain
 @pytest.mark.evolver
 def test_evolvers_100grain_foam_imported_and_relaxed(tmp_path):
