@@ -81,7 +81,8 @@ def rate_rows(rates: list[float], tmp: Path, strain: float) -> list[dict]:
     qs = cell(40, 2, shear={"strain_step": 0.02, "strain_max": strain})
     s = _run(qs, tmp / "rate_qs")
     m, sd = mean_stress(tmp / "rate_qs")
-    rows.append({"rate": 0.0, "status": s.get("status"), "mean_stress": m, "std": sd,
+    rows.append({"rate": 0.0, "status": s.get("status"), "reason": s.get("reason"),
+                 "strain_end": s.get("t_end"), "mean_stress": m, "std": sd,
                  "n_t1": s.get("n_t1"), "cpu_s": s.get("cpu_s")})
     for rate in rates:
         sc = cell(40, 2, shear={"rate": rate},
@@ -90,17 +91,19 @@ def rate_rows(rates: list[float], tmp: Path, strain: float) -> list[dict]:
         out = tmp / f"rate_{rate:g}"
         s = _run(sc, out)
         m, sd = mean_stress(out)
-        rows.append({"rate": rate, "status": s.get("status"), "mean_stress": m, "std": sd,
+        rows.append({"rate": rate, "status": s.get("status"), "reason": s.get("reason"),
+                     "strain_end": (s.get("t_end") or 0) * rate, "mean_stress": m, "std": sd,
                      "n_t1": s.get("n_t1"), "cpu_s": s.get("cpu_s")})
         print(rows[-1], file=sys.stderr)
     return rows
 
 
 def fit_yield_power(df: pd.DataFrame) -> dict:
-    """sigma = sigma_y + k rate^n over the rates > 0, sigma_y the quasi-static mean: k and n
-    from a straight line in log(sigma - sigma_y) against log(rate)."""
+    """sigma = sigma_y + k rate^n over the rates > 0 whose runs reached the end, sigma_y the
+    quasi-static mean: k and n from a straight line in log(sigma - sigma_y) against
+    log(rate); none with fewer than two such runs."""
     sy = float(df.loc[df["rate"] == 0, "mean_stress"].iloc[0])
-    r = df[df["rate"] > 0]
+    r = df[(df["rate"] > 0) & (df["status"] == "t_max")]  # runs that reached the end only
     excess = r["mean_stress"] - sy
     if (excess <= 0).any() or len(r) < 2:
         return {"sigma_y": sy, "k": None, "n": None}
@@ -167,7 +170,7 @@ def _plot(cost: pd.DataFrame, rates: pd.DataFrame, fit: dict, path: Path) -> Non
     r = rates[rates["rate"] > 0]
     ax2.errorbar(r["rate"], r["mean_stress"], yerr=r["std"], fmt="o", label="sheared at a rate")
     ax2.axhline(fit["sigma_y"], color="0.4", ls="--", label="quasi-static")
-    if fit["k"] is not None:
+    if fit.get("k") is not None:
         x = np.geomspace(r["rate"].min() / 2, r["rate"].max() * 2, 50)
         ax2.plot(x, fit["sigma_y"] + fit["k"] * x ** fit["n"],
                  label=f"fit: n = {fit['n']:.2f}")
