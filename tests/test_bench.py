@@ -40,6 +40,7 @@ def quick(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 @pytest.mark.evolver
+@pytest.mark.slow
 def test_quick_writes_files(quick: Path) -> None:
     for name in ("quick_accuracy_vs_time.csv", "quick_accuracy_vs_time.png",
                  "quick_table.md", "quick_convergence.csv"):
@@ -55,6 +56,7 @@ def test_quick_writes_files(quick: Path) -> None:
 
 
 @pytest.mark.evolver
+@pytest.mark.slow
 def test_error_falls_with_refinement(quick: Path) -> None:
     table = pd.read_csv(quick / "quick_accuracy_vs_time.csv")
     space = table[table["groups"].str.contains("space")].sort_values("segment_min")

@@ -207,6 +207,7 @@ def test_turned_honeycomb_has_the_same_shear_modulus(tmp_path):
 
 @needs_grain
 @pytest.mark.evolver
+@pytest.mark.slow
 def test_evolvers_100grain_foam_imported_and_relaxed(tmp_path):
     scene = Scene.from_dict({"domain": {"kind": "periodic"},
                              "foam": {"kind": "polygons", "file": str(GRAIN)}})

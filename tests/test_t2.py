@@ -151,6 +151,7 @@ SQUARE_FOAM = [
 
 
 @pytest.mark.evolver
+@pytest.mark.slow
 def test_a_four_sided_bubble_leaves_a_film_between_two_neighbours(tmp_path):
     """A four-sided bubble shrinks at kappa gamma (2 pi / 3) / (1 + kappa lambda); it is
     removed with two opposite sides, and the edge left is a film between the other two
