@@ -39,6 +39,7 @@ def dry_search(tmp_path_factory):
 
 
 @pytest.mark.evolver
+@pytest.mark.slow
 def test_dry_critical_velocity_agrees_with_theory(dry_search):
     _, _, res = dry_search
     vc = theory.critical_velocity(0.205).velocity
@@ -53,6 +54,7 @@ def test_dry_critical_velocity_agrees_with_theory(dry_search):
 
 
 @pytest.mark.evolver
+@pytest.mark.slow
 def test_critical_json_records_every_run(dry_search):
     scene, out, res = dry_search
     doc = read_json(out / "critical.json")
@@ -70,6 +72,7 @@ def test_critical_json_records_every_run(dry_search):
 
 
 @pytest.mark.evolver
+@pytest.mark.slow
 def test_repeated_search_reuses_its_runs(dry_search, capsys):
     scene, out, res = dry_search
     t0 = time.monotonic()

@@ -190,6 +190,7 @@ def test_hexagonal_foam_sheared_through_its_first_t1_as_princen(tmp_path):
 
 
 @pytest.mark.evolver
+@pytest.mark.slow
 def test_turned_honeycomb_has_the_same_shear_modulus(tmp_path):
     """The honeycomb turned by 30 degrees (its cell turned with it): the small-strain shear
     modulus is the same G (a 2D hexagonal foam is isotropic in linear elasticity), and the
@@ -250,6 +251,7 @@ def test_random_foam_stress_is_the_strain_derivative_of_its_energy(tmp_path):
 
 # ---------------------------------------------------------------- in time (real Evolver)
 @pytest.mark.evolver
+@pytest.mark.slow
 def test_honeycomb_sheared_at_a_rate_has_the_quasi_static_stress_as_its_slow_limit(tmp_path):
     """The viscous froth relative to the affine flow: at strain 0.1 the honeycomb's stress
     exceeds Princen's quasi-static one by a viscous part proportional to the rate (rates
