@@ -103,8 +103,11 @@ def plot_shapes(run: Run, path: Path | None = None, times: Sequence[float] | Non
                   f"theta = {sc.plateau_borders.contact_angle:g}")
     title += f", V_d = {sc.drive.velocity:g}" if sc.drive else " (static)"
     ax.set_title(title)
+    return _save_shapes(fig, ax, path or run.path / "shapes.png")
+
+
+def _save_shapes(fig: plt.Figure, ax: plt.Axes, path: Path) -> Path:
     ax.legend(loc="upper right", fontsize=8)
-    path = path or run.path / "shapes.png"
     fig.tight_layout()
     fig.savefig(path, dpi=130)
     plt.close(fig)
@@ -126,12 +129,7 @@ def _plot_cell(run: Run, chosen: list[tuple[float, Path]], path: Path | None) ->
     strain = d.parameters.get("shear_strain", 0.0)
     ax.set_title(f"{sc.kind} foam, periodic cell, t = {t:.3g}"
                  + (f", strain {strain:.3g}" if sc.shear is not None else ""))
-    ax.legend(loc="upper right", fontsize=8)
-    path = path or run.path / "shapes.png"
-    fig.tight_layout()
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
-    return path
+    return _save_shapes(fig, ax, path or run.path / "shapes.png")
 
 
 def _in_cell(polys: dict[int, np.ndarray], dump: Dump) -> dict[int, np.ndarray]:
