@@ -332,24 +332,12 @@ def _periodic_power_cells(centres: np.ndarray, cell: Cell, weights: np.ndarray
                           ) -> list[np.ndarray]:
     """The power cells of the centres (each counter-clockwise, about its own centre) in
     the periodic tiling: the centres' 3 x 3 images, cells of the middle copy."""
-    from scipy.spatial import ConvexHull
+    from .random_foam import power_corners
 
     n = len(centres)
     shifts = [cell.periods @ np.array([i, j]) for i in (0, -1, 1) for j in (0, -1, 1)]
     pts = np.vstack([centres + s for s in shifts])
-    ww = np.tile(weights, len(shifts))
-    k = (pts ** 2).sum(axis=1) - ww
-    hull = ConvexHull(np.column_stack([pts, k]))
-    lower = hull.simplices[hull.equations[:, 2] < 0]
-    a, b, c = pts[lower[:, 0]], pts[lower[:, 1]], pts[lower[:, 2]]
-    mat = 2 * np.stack([b - a, c - a], axis=1)
-    rhs = np.column_stack([k[lower[:, 1]] - k[lower[:, 0]], k[lower[:, 2]] - k[lower[:, 0]]])
-    dual = np.linalg.solve(mat, rhs[:, :, None])[:, :, 0]
-    corners: list[list[np.ndarray]] = [[] for _ in range(n)]
-    for simplex, corner in zip(lower, dual, strict=True):
-        for i in simplex:
-            if i < n:
-                corners[i].append(corner)
+    corners = power_corners(pts, np.tile(weights, len(shifts)), n)
     out = []
     for i in range(n):
         if len(corners[i]) < 3:

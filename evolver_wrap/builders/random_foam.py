@@ -71,22 +71,16 @@ def _cells(centres: np.ndarray, length: float, width: float,
     return out
 
 
-def _power_cells(centres: np.ndarray, length: float, width: float,
-                 weights: np.ndarray | None = None) -> list[np.ndarray | None]:
-    """The power cells of :func:`_cells`, not clipped by an obstacle; None for a cell that
-    vanished (fewer than three corners: its weight too small beside its neighbours')."""
+def power_corners(pts: np.ndarray, weights: np.ndarray, n: int) -> list[list[np.ndarray]]:
+    """The corners of the power cells of the first ``n`` of the points ``pts`` (weights
+    ``weights``; the others are their images): a cell is the set of points x with
+    |x - c_i|^2 - w_i smallest, its corners the duals of the lower convex hull of the lifted
+    points (c_i, |c_i|^2 - w_i). Unordered, one list per cell."""
     from scipy.spatial import ConvexHull
 
-    n = len(centres)
-    w = np.zeros(n) if weights is None else weights
-    x, y = centres[:, 0], centres[:, 1]
-    pts = np.vstack([centres, np.column_stack([-x, y]), np.column_stack([2 * length - x, y]),
-                     np.column_stack([x, -y]), np.column_stack([x, 2 * width - y])])
-    ww = np.tile(w, 5)
-    lifted = np.column_stack([pts, (pts ** 2).sum(axis=1) - ww])
-    hull = ConvexHull(lifted)
+    k = (pts ** 2).sum(axis=1) - weights
+    hull = ConvexHull(np.column_stack([pts, k]))
     lower = hull.simplices[hull.equations[:, 2] < 0]
-    k = (pts ** 2).sum(axis=1) - ww
     a, b, c = pts[lower[:, 0]], pts[lower[:, 1]], pts[lower[:, 2]]
     # equal power distances: 2 (b - a) . x = k_b - k_a, 2 (c - a) . x = k_c - k_a
     m = 2 * np.stack([b - a, c - a], axis=1)
@@ -97,6 +91,19 @@ def _power_cells(centres: np.ndarray, length: float, width: float,
         for i in simplex:
             if i < n:
                 corners[i].append(corner)
+    return corners
+
+
+def _power_cells(centres: np.ndarray, length: float, width: float,
+                 weights: np.ndarray | None = None) -> list[np.ndarray | None]:
+    """The power cells of :func:`_cells`, not clipped by an obstacle; None for a cell that
+    vanished (fewer than three corners: its weight too small beside its neighbours')."""
+    n = len(centres)
+    w = np.zeros(n) if weights is None else weights
+    x, y = centres[:, 0], centres[:, 1]
+    pts = np.vstack([centres, np.column_stack([-x, y]), np.column_stack([2 * length - x, y]),
+                     np.column_stack([x, -y]), np.column_stack([x, 2 * width - y])])
+    corners = power_corners(pts, np.tile(w, 5), n)
     out: list[np.ndarray | None] = []
     for i in range(n):
         if len(corners[i]) < 3:
